@@ -557,25 +557,29 @@ def test_jvp_finite_everywhere():
     assert np.any(jac != 0.0)
 
 
-def test_batch_shapes_and_chunking():
-    """Broadcast (..., 3) batches, per-pair params, and the chunked path (> CHUNK pairs) agree with small
-    unchunked evaluations, in value and in forward-mode tangents."""
+def test_batch_shapes_and_chunking(monkeypatch):
+    """Broadcast (..., 3) batches, per-pair params, the blocked path (> BLOCK pairs, `lax.map`) and several
+    series chunks per block (> CHUNK series pairs) agree with small unblocked evaluations, in value and in
+    forward-mode tangents."""
+    monkeypatch.setattr(he, "BLOCK", 1000)  # 2400 pairs: 3 blocks, the last one padded
+    monkeypatch.setattr(he, "CHUNK", 128)  # up to 8 chunks of series pairs per block
     rng = np.random.default_rng(11)
     wi = _sph(np.arccos(rng.random((40, 1))), 2 * np.pi * rng.random((40, 1)))  # (40, 1, 3)
     wo = _sph(np.arccos(rng.random((1, 60))), 2 * np.pi * rng.random((1, 60)))  # (1, 60, 3)
-    assert 40 * 60 > he.CHUNK
     sig = np.full((40, 60), 0.7)
     sig[:, ::2] = 0.1  # per-pair σ0 spanning both regimes
     tau, eta = 28.0, 1.5
-    f = jax.jit(he.he_dd)(jnp.asarray(sig), tau, eta, jnp.asarray(wi), jnp.asarray(wo))
+    # fresh functions, so that they are traced with the patched sizes
+    f = jax.jit(lambda s, a, b: he.he_dd(s, tau, eta, a, b))(jnp.asarray(sig), jnp.asarray(wi), jnp.asarray(wo))
     dt = jax.jit(
         lambda s: jax.jvp(lambda q: he.he_dd(q, tau, eta, jnp.asarray(wi), jnp.asarray(wo)), (s,), (jnp.ones_like(s),))[
             1
         ]
     )(jnp.asarray(sig))
     assert f.shape == (40, 60, 3) and dt.shape == (40, 60, 3)
+    monkeypatch.undo()
     wi_b, wo_b = np.broadcast_to(wi, (40, 60, 3)).reshape(-1, 3), np.broadcast_to(wo, (40, 60, 3)).reshape(-1, 3)
-    # reference: unchunked evaluations, 256 pairs at a time
+    # reference: unblocked evaluations, 256 pairs at a time
     parts = [(sig.ravel()[k : k + 256], tau, eta, wi_b[k : k + 256], wo_b[k : k + 256]) for k in range(0, 2400, 256)]
     np.testing.assert_allclose(
         np.asarray(f).reshape(-1, 3), np.concatenate([ev(*a) for a in parts]), rtol=1e-11, atol=1e-300
@@ -583,3 +587,102 @@ def test_batch_shapes_and_chunking():
     np.testing.assert_allclose(
         np.asarray(dt).reshape(-1, 3), np.concatenate([jvp3(*a)[0] for a in parts]), rtol=1e-10, atol=1e-300
     )
+
+
+# --------------------------------------------------------------------------------------------------------------
+# The adaptive series (packed live pairs, early exit, custom JVP) against the previous fixed 64-term loop
+# --------------------------------------------------------------------------------------------------------------
+
+
+def _series_fixed(g, e):
+    """The series as the first version of he.py summed it: a `fori_loop` over all 64 terms for every pair (also
+    where ĝ > 19, there with g = 0), the stop rule as a mask, tangents by AD through the loop."""
+
+    def body(k, carry):
+        prod, total, prev, alive = carry
+        inv_m = 1.0 / (k + 1).astype(g.dtype)
+        prod = prod * (g * inv_m)
+        t = jnp.exp(-g - e * inv_m) * prod * inv_m
+        total = total + jnp.where(alive, t, 0.0)
+        tmin = jnp.minimum(jnp.minimum(t[0], t[1]), t[2])
+        alive = alive & ~((tmin < EPS) & (tmin < prev))
+        return prod, total, tmin, alive
+
+    init = (jnp.ones_like(g), jnp.zeros_like(g), jnp.zeros_like(g[0]), jnp.ones(g.shape[1:], bool))
+    return jax.lax.fori_loop(0, 64, body, init)[1]
+
+
+def _value_and_jvp3(series=None):
+    """jit(params per pair -> (f_dd, d f_dd/d(sigma, tau, eta))) with he._series optionally replaced (at trace
+    time; fresh functions, so nothing cached is reused)."""
+
+    def run(s, t, e, wi, wo):
+        f = lambda s, t, e: he.he_dd(s, t, e, wi, wo)
+        one, zero = jnp.ones_like(s), jnp.zeros_like(s)
+        basis = [(one, zero, zero), (zero, one, zero), (zero, zero, one)]
+        return f(s, t, e), jnp.stack([jax.jvp(f, (s, t, e), b)[1] for b in basis])
+
+    def traced(*args):
+        if series is None:
+            return run(*args)
+        saved = he._series
+        he._series = series
+        try:
+            return jax.jit(run)(*args)
+        finally:
+            he._series = saved
+
+    return traced if series is not None else jax.jit(run)
+
+
+def test_adaptive_series_matches_previous_implementation():
+    """The optimised lobe (series only for the pairs that need it, chunks that stop at BBM's rule, custom JVP)
+    equals the previous implementation (every pair through all 64 terms, AD tangents) to 1e-12 in value and to
+    1e-11 of the tangent scale, over all parameter sets, in one batch of per-pair params (> BLOCK pairs, so
+    also through the blocked path)."""
+    rng = np.random.default_rng(2024)
+    wi, wo = sample_pairs(rng, 900, 900)
+    swi, swo = special_pairs()
+    wi, wo = np.concatenate([swi, wi]), np.concatenate([swo, wo])
+    sets = np.array(list(PARAM_SETS.values()) + [(0.2207, 28.0, 1.0), (1.0, 10.0, 1.5), (0.05, 28.0, 1.5)])
+    n = len(wi)
+    x = np.repeat(sets, n, axis=0)
+    wi_all, wo_all = np.tile(wi, (len(sets), 1)), np.tile(wo, (len(sets), 1))
+    assert len(x) > he.BLOCK
+    args = (*(jnp.asarray(c) for c in x.T), jnp.asarray(wi_all), jnp.asarray(wo_all))
+    f_new, j_new = (np.asarray(a) for a in _value_and_jvp3()(*args))
+    f_old, j_old = (np.asarray(a) for a in _value_and_jvp3(lambda g, e, live: _series_fixed(g, e))(*args))
+    ghat = regime(x[:, 0], x[:, 1], wi_all, wo_all)
+    assert np.sum(ghat <= 18.0) > 5000 and np.sum(ghat > 19.0) > 5000 and np.sum((ghat > 18) & (ghat <= 19)) > 20
+    _assert_close(f_new, f_old, rtol=1e-12, atol=1e-200)
+    assert np.all(np.isfinite(j_new))
+    scale = np.maximum(np.abs(j_old), np.abs(f_old)[None] / x.T[:, :, None])  # |df/dp| or |f|/p
+    live = np.abs(f_old)[None] > 1e-200
+    err = np.where(live, np.abs(j_new - j_old) / np.where(scale > 0, scale, 1.0), 0.0)
+    assert err.max() < 1e-11, err.max(axis=(1, 2))
+
+
+def test_jvp_under_vmap_and_reverse_mode():
+    """The fitter vmaps the lobe and its JVPs over starts/materials: forward-mode tangents under vmap over two
+    parameter sets (one series, one rough) are finite and equal the unbatched ones; reverse mode works too."""
+    rng = np.random.default_rng(5)
+    wi, wo = sample_pairs(rng, 100, 100)
+    swi, swo = special_pairs()
+    wi, wo = np.concatenate([swi, wi]), np.concatenate([swo, wo])
+    p = np.array([[0.05, 28.0, 1.5], [1.0, 10.0, 1.5]])
+    basis = jnp.eye(3)
+
+    def tangents(q, a, b):
+        f = lambda q: he.he_dd(q[0], q[1], q[2], a, b)
+        return jnp.stack([jax.jvp(f, (q,), (basis[k],))[1] for k in range(3)])
+
+    batched = np.asarray(jax.jit(jax.vmap(tangents, (0, None, None)))(jnp.asarray(p), jnp.asarray(wi), jnp.asarray(wo)))
+    assert batched.shape == (2, 3, len(wi), 3) and np.all(np.isfinite(batched))
+    for i in range(2):
+        one = jvp3(*p[i], wi, wo)  # per-pair params, the module's jitted forward mode
+        np.testing.assert_allclose(batched[i], one, rtol=1e-12, atol=1e-12 * np.abs(one).max())
+        assert np.abs(one).max() > 0.0
+    weights = rng.random((len(wi), 3))
+    loss = lambda q: jnp.sum(jnp.asarray(weights) * he.he_dd(q[0], q[1], q[2], jnp.asarray(wi), jnp.asarray(wo)))
+    grad = np.asarray(jax.jit(jax.grad(loss))(jnp.asarray(p[1])))
+    np.testing.assert_allclose(grad, np.einsum("kic,ic->k", batched[1], weights), rtol=1e-10)

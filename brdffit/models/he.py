@@ -38,13 +38,19 @@ Deviations from the paper (all as in BBM / the published fits, except the G item
   reduces to everywhere else, so values differ from BBM only at those degenerate points (≥ 4× more
   backscatter than BBM inside the cone, finite instead of NaN at normal incidence).
 
-Numerics: float64; batched over (..., 3) directions, no loops over samples (the series is a `lax.fori_loop`
-over the 64 terms with a carry and a per-sample stop mask; batches above `CHUNK` pairs run in `lax.map`
-chunks). Forward- and reverse-mode derivatives with respect to sigma, tau, eta are finite everywhere above
-the horizon: every branch that would be inf/NaN where it is not selected (cot θ = ∞ at θ = 0, erfc of large
-arguments, g^m/m! overflow when ĝ > 19, 1/g when ĝ ≤ 18, √ln f0 at f0 ≤ 1) is fed safe inputs ("double
-where"). Cosines are floored at 1e−100 inside the formulas (f_dd is continuous as z → 0⁺, so only
-directions with 0 < z < 1e−100 see the floor); f_dd is exactly 0 when z(wi) ≤ 0 or z(wo) ≤ 0.
+Numerics: float64; batched over (..., 3) directions, no Python loops over samples. Batches above `BLOCK`
+pairs run in `lax.map` blocks. In each block the series is summed only for the pairs that use it (ĝ ≤ 19,
+above the horizon, not every term underflowing): they are packed, in order, into chunks of `CHUNK` pairs,
+and each chunk runs a `lax.while_loop` over m that exits once every pair in it has met BBM's stop rule (at
+most 64 terms). The terms are formed with the same operations as in a fixed 64-term loop, so the values are
+those of that loop; pairs in the rough regime (ĝ > 19: most pairs of most fits) do no series work at all.
+Forward mode through the series is a custom JVP, dT = (Σ_m (m/g) t_m − T) dg − Σ_m (t_m/m) dE, summed in
+the same loop; it is linear in the tangents, so reverse mode works too. Forward- and reverse-mode derivatives
+with respect to sigma, tau, eta are finite everywhere above the horizon: every branch that would be inf/NaN
+where it is not selected (cot θ = ∞ at θ = 0, erfc of large arguments, g^m/m! overflow when ĝ > 19, 1/g
+when ĝ ≤ 18, √ln f0 at f0 ≤ 1) is fed safe inputs ("double where"). Cosines are floored at 1e−100 inside
+the formulas (f_dd is continuous as z → 0⁺, so only directions with 0 < z < 1e−100 see the floor); f_dd is
+exactly 0 when z(wi) ≤ 0 or z(wo) ≤ 0.
 XLA on CPU flushes subnormals to zero; this changes the adaptive stop (hence values) only where every
 channel's series terms are subnormal, i.e. for lobe values below about 1e−250.
 """
@@ -129,8 +135,10 @@ def effective_sigma(sigma0, tau, cos_i, cos_o):
     f0 = (_k_term(sigma0, tau, cos_i) + _k_term(sigma0, tau, cos_o)) / _SQRT_8PI
     big = f0 > 1.0
     x = jnp.where(big, jnp.sqrt(2.0 * jnp.log(jnp.where(big, f0, 2.0))), f0)
-    for _ in range(NEWTON_STEPS):  # 4 fixed steps of scalar-per-sample Newton (vectorised over samples)
-        x = x - (x - f0 * jnp.exp(-0.5 * x * x)) / (1.0 + x * x)
+    # 4 fixed steps, vectorised over samples. As a loop (the same arithmetic as unrolled), so that XLA keeps one
+    # kernel per step for the forward-mode derivative as well: unrolled, it splits that into ~50 memory-bound
+    # kernels (3x slower JVP of the whole lobe).
+    x = jax.lax.fori_loop(0, NEWTON_STEPS, lambda _, x: x - (x - f0 * jnp.exp(-0.5 * x * x)) / (1.0 + x * x), x)
     return jnp.where(sigma0 > EPS, sigma0 / jnp.sqrt(1.0 + x * x), 0.0)
 
 
@@ -161,40 +169,123 @@ def fresnel_cook(eta, c):
     return jnp.maximum(0.0, 0.5 * r1 * r1 * (1.0 + r2 * r2))
 
 
-def _series(g, e):
-    """T_c = Σ_m e^{−g − E/m} g^m/(m!·m) with BBM's adaptive stop; channels on the FIRST axis, g, e (3, ...).
+#: Pairs per chunk of the series loop (Eq. 78). In each block (`BLOCK`) only the pairs that need the series
+#: (ĝ ≤ 19, some term non-zero) are packed, in order, into chunks of this many; each chunk runs its term loop
+#: only until every pair in it has met BBM's stop rule. None: one chunk per block. Read at trace time.
+CHUNK = 512
 
-    A `fori_loop` over m = 1..64 whose carry is (g^m/m! built as ∏ g/m, T, min_c t_{m−1}, still-summing mask):
-    term m is added while the mask holds, then the mask drops where min_c t_m < ε and min_c t_m < min_c t_{m−1}
-    (t_0 = 0), so the term that triggers the stop is included, as in BBM.
+# −g − E/64 below this in every channel: exp underflows, every term is exactly 0 (so T = 0 and no stop ever
+# fires; such pairs are left out of the loop instead of running all 64 terms).
+_EXP_DEAD = -800.0
+
+
+def _series_chunk(g, e, alive, tangent):
+    """The term loop on one chunk: channels first, g, e (3, n), alive (n,) (pairs still summing).
+
+    A `while_loop` over m = 1..64 that exits once no pair of the chunk is summing. The carry holds g^m/m!
+    (built as ∏ g/m) and T; term m is added while the mask holds, then the mask drops where
+    min_c t_m < ε and min_c t_m < min_c t_{m−1} (t_0 = 0): the term that triggers the stop is included, as in
+    BBM. The terms are formed exactly as before the loop was made adaptive (same operations, same order).
+    With `tangent` it also sums U = Σ_m g^{m−1}/m! e^{−g−E/m} = Σ_m (m/g) t_m and V = Σ_m t_m/m, so that
+    dT = (U − T) dg − V dE (the summed terms are fixed by the stop rule, which is piecewise constant).
+    Returns a tuple of (3, n) arrays: (T,) or (T, U, V).
     """
+    sums = (jnp.zeros_like(g),) * (3 if tangent else 1)
+    init = (jnp.asarray(0, jnp.int32), jnp.ones_like(g), sums, jnp.zeros_like(g[0]), alive)
 
-    def body(k, carry):
-        prod, total, prev, alive = carry
+    def cond(carry):
+        k, _, _, _, alive = carry
+        return (k < TAYLOR_TERMS) & jnp.any(alive)
+
+    def body(carry):
+        k, prod, sums, prev, alive = carry
         inv_m = 1.0 / (k + 1).astype(g.dtype)  # one scalar division per step; multiplies per element
-        prod = prod * (g * inv_m)
-        t = jnp.exp(-g - e * inv_m) * prod * inv_m
-        total = total + jnp.where(alive, t, 0.0)
+        ex = jnp.exp(-g - e * inv_m)
+        new = prod * (g * inv_m)  # g^m/m!
+        t = ex * new * inv_m
+        on = alive[None]
+        out = [sums[0] + jnp.where(on, t, 0.0)]
+        if tangent:
+            out.append(sums[1] + jnp.where(on, ex * prod * inv_m, 0.0))  # (m/g) t_m, also at g = 0
+            out.append(sums[2] + jnp.where(on, t * inv_m, 0.0))
         tmin = jnp.minimum(jnp.minimum(t[0], t[1]), t[2])
         alive = alive & ~((tmin < EPS) & (tmin < prev))
-        return prod, total, tmin, alive
+        return k + 1, new, tuple(out), tmin, alive
 
-    init = (jnp.ones_like(g), jnp.zeros_like(g), jnp.zeros_like(g[0]), jnp.ones(g.shape[1:], bool))
-    return jax.lax.fori_loop(0, TAYLOR_TERMS, body, init)[1]
+    return jax.lax.while_loop(cond, body, init)[2]
 
 
-def distribution(sigma, tau, wi, wo):
-    """D_c of He'91 Eqs. 78–79 (Westin's exponent), per channel, shape (..., 3); σ is the effective σ.
+def _prefix_count(mask):
+    """Inclusive running count of a 1-D bool mask (int32); a tree scan (much cheaper than cumsum on CPU)."""
+    return jax.lax.associative_scan(jnp.add, mask.astype(jnp.int32))
 
-    Series for ĝ ≤ 19, rough approximation for ĝ > 18, blended linearly in ĝ over [18, 19]; see the module
-    docstring. D = 0 when σ = 0. Requires v_z = cosθi + cosθo > 0.
+
+def _series_sums(g, e, live, tangent):
+    """T (and U, V) of `_series_chunk` for g, e (3, n), with the series summed only for `live` pairs (n,).
+
+    The live pairs are packed, in order, to the front of (3, n_pad) arrays (a running count gives each its
+    slot; 1-D gathers); a `while_loop` runs the term loop on ceil(count/CHUNK) chunks of the packed arrays
+    (the rest are padding and never run); the sums are gathered back. Pairs that are not live get 0.
     """
-    v = wi + wo
-    shape = v.shape[:-1]
-    lam = _lam().reshape((3,) + (1,) * len(shape))  # channels first inside (the min over channels is cheap)
-    vxy2 = v[..., 0] ** 2 + v[..., 1] ** 2
+    n = live.shape[0]
+    if n == 0:
+        return (jnp.zeros_like(g),) * (3 if tangent else 1)
+    chunk = n if CHUNK is None else max(1, min(CHUNK, n))
+    n_chunks_max = -(-n // chunk)
+    n_pad = n_chunks_max * chunk
+    pos = _prefix_count(live) - 1  # packed slot of each live pair
+    count = pos[-1] + 1
+    dest = jnp.where(live, pos, n_pad)  # out of range: dropped
+    src = jnp.zeros((n_pad,), jnp.int32).at[dest].set(jnp.arange(n, dtype=jnp.int32), mode="drop")
+    pack = lambda x: jnp.stack([x[c][src] for c in range(3)])  # 1-D gathers (a 2-D column gather is slow)
+    gp, ep = pack(g), pack(e)
+    alive = jnp.arange(n_pad, dtype=jnp.int32) < count
+    n_out = 3 if tangent else 1
+    outs0 = tuple(jnp.zeros((3, n_pad), g.dtype) for _ in range(n_out))
+
+    def body(carry):
+        j, outs = carry
+        at = j * chunk
+        cut = lambda x: jax.lax.dynamic_slice_in_dim(x, at, chunk, axis=-1)
+        res = _series_chunk(cut(gp), cut(ep), cut(alive), tangent)
+        outs = tuple(jax.lax.dynamic_update_slice_in_dim(o, r, at, axis=-1) for o, r in zip(outs, res, strict=True))
+        return j + 1, outs
+
+    n_chunks = (count + (chunk - 1)) // chunk
+    outs = jax.lax.while_loop(lambda c: c[0] < n_chunks, body, (jnp.asarray(0, jnp.int32), outs0))[1]
+    at = jnp.maximum(pos, 0)
+    unpack = lambda x: jnp.where(live, jnp.stack([x[c][at] for c in range(3)]), 0.0)
+    return tuple(unpack(o) for o in outs)
+
+
+@jax.custom_jvp
+def _series(g, e, live):
+    """T_c = Σ_m e^{−g − E/m} g^m/(m!·m) with BBM's adaptive stop, for g, e (3, n) (channels first); 0 where
+    `live` (n,) is false (callers pass live = False exactly where every term is 0 or the series is not used).
+
+    Forward mode through a custom rule: dT = (U − T) dg − V dE with U, V summed in the same loop (see
+    `_series_chunk`), which is cheap, and linear in the tangents (so reverse mode works too).
+    """
+    return _series_sums(g, e, live, tangent=False)[0]
+
+
+@_series.defjvp
+def _series_jvp(primals, tangents):
+    g, e, live = primals
+    dg, de, _ = tangents
+    t, u, v = _series_sums(g, e, live, tangent=True)
+    return t, (u - t) * dg - v * de
+
+
+def _distribution_flat(sigma, tau, vxy2, vz, used=True):
+    """D_c, channels first (3, n), for flat (n,) vxy2, vz and σ (effective), τ scalars or (n,).
+
+    `used` (n,) False marks pairs whose value is discarded by the caller (below the horizon, padding): their
+    series is not summed (D is then not the series value there).
+    """
+    lam = _lam()[:, None]
     k_tau = (jnp.pi * jnp.asarray(tau, dtype=jnp.float64) / lam) ** 2  # (πτ/λ)²
-    g = (2.0 * jnp.pi * jnp.asarray(sigma, dtype=jnp.float64) * v[..., 2] / lam) ** 2  # Eq. 79
+    g = (2.0 * jnp.pi * jnp.asarray(sigma, dtype=jnp.float64) * vz / lam) ** 2  # Eq. 79
     e = k_tau * vxy2
     g, e = jnp.broadcast_arrays(g, e)
     n = 0.25 * k_tau
@@ -204,12 +295,31 @@ def distribution(sigma, tau, wi, wo):
     g_r = jnp.where(rough, g, 1.0)
     r = jnp.where(rough, jnp.exp(-e / g_r) / g_r, 0.0)
     smooth = ghat <= ROUGH_THRESHOLD + 1.0
-    t = _series(jnp.where(smooth, g, 0.0), jnp.where(smooth, e, 0.0))  # g = 0 ⇒ every term 0 ⇒ T = 0
-    return jnp.moveaxis(n * ((1.0 - w) * t + w * r), 0, -1)
+    # the series only where it is used and some term can be non-zero (g = 0 or an underflowing exponent in
+    # every channel give T = 0 exactly, as the full loop does)
+    live = used & smooth & (ghat > 0.0) & jnp.any(-g - e * (1.0 / TAYLOR_TERMS) >= _EXP_DEAD, axis=0)
+    t = _series(jnp.where(smooth, g, 0.0), jnp.where(smooth, e, 0.0), live)
+    return n * ((1.0 - w) * t + w * r)
+
+
+def distribution(sigma, tau, wi, wo):
+    """D_c of He'91 Eqs. 78–79 (Westin's exponent), per channel, shape (..., 3); σ is the effective σ.
+
+    Series for ĝ ≤ 19, rough approximation for ĝ > 18, blended linearly in ĝ over [18, 19]; see the module
+    docstring. D = 0 when σ = 0. Requires v_z = cosθi + cosθo > 0.
+    """
+    v = jnp.asarray(wi, dtype=jnp.float64) + jnp.asarray(wo, dtype=jnp.float64)
+    shape = jnp.broadcast_shapes(v.shape[:-1], jnp.shape(sigma), jnp.shape(tau))
+    size = math.prod(shape)
+    flat = lambda x: jnp.broadcast_to(x, shape).reshape(size)
+    vxy2 = flat(v[..., 0] ** 2 + v[..., 1] ** 2)
+    vz = flat(v[..., 2])
+    sigma, tau = (x if jnp.ndim(x) == 0 else flat(x) for x in (sigma, tau))
+    return _distribution_flat(sigma, tau, vxy2, vz).T.reshape(shape + (3,))
 
 
 def _he_dd(sigma0, tau, eta, wi, wo):
-    """he_dd on arrays of one batch shape (no chunking)."""
+    """he_dd on flat batches: wi, wo (n, 3), params scalars or (n,)."""
     up = (wi[..., 2] > 0.0) & (wo[..., 2] > 0.0)
     zhat = jnp.array([0.0, 0.0, 1.0])
     # safe directions below the horizon (result replaced by 0 there); cosθ floored (see module docstring)
@@ -222,14 +332,14 @@ def _he_dd(sigma0, tau, eta, wi, wo):
     c = 0.5 * jnp.sqrt(jnp.sum(v * v, axis=-1))  # wi·h = √((1 + wi·wo)/2)
     sigma = effective_sigma(sigma0, tau, ci, co)
     f = fresnel_cook(eta, c) * shadowing(sigma0, tau, ci, co) * geometric_factor(wi, wo) / (jnp.pi * ci * co)
-    out = f[..., None] * distribution(sigma, tau, wi, wo)
-    return jnp.where(up[..., None], out, 0.0)
+    d = _distribution_flat(sigma, tau, v[..., 0] ** 2 + v[..., 1] ** 2, v[..., 2], used=up)
+    return jnp.where(up[:, None], f[:, None] * d.T, 0.0)
 
 
-#: Batches larger than this are evaluated in chunks of this many pairs (`lax.map`), so the 64-step series
-#: loop works on cache-resident arrays: 2.2x less CPU time for 1e6 pairs than one pass over the whole batch
-#: (measured on a 2-core Xeon; 1024..4096 within 10%). None disables chunking (read at trace time).
-CHUNK = 2048
+#: Batches larger than this are evaluated in blocks of this many pairs (`lax.map`), so that everything
+#: (the closed-form factors, packing the series pairs, the term loop) works on cache-resident arrays.
+#: None disables blocking (read at trace time).
+BLOCK = 16384
 
 
 def he_dd(sigma0, tau, eta, wi, wo):
@@ -245,28 +355,29 @@ def he_dd(sigma0, tau, eta, wi, wo):
     params = [jnp.asarray(x, dtype=jnp.float64) for x in (sigma0, tau, eta)]
     shape = jnp.broadcast_shapes(shape, *(x.shape for x in params))
     size = math.prod(shape)
-    if CHUNK is None or size <= CHUNK:
-        wi, wo = jnp.broadcast_to(wi, shape + (3,)), jnp.broadcast_to(wo, shape + (3,))
-        return _he_dd(*params, wi, wo)
-    n_chunks = -(-size // CHUNK)
-    pad = n_chunks * CHUNK - size
+    scalar = [x.ndim == 0 for x in params]  # scalar params are closed over, per-pair ones are blocked
+    if BLOCK is None or size <= BLOCK:
+        flat = lambda x, tail: jnp.broadcast_to(x, shape + tail).reshape((size,) + tail)
+        p = [x if sc else flat(x, ()) for x, sc in zip(params, scalar, strict=True)]
+        return _he_dd(*p, flat(wi, (3,)), flat(wo, (3,))).reshape(shape + (3,))
+    n_blocks = -(-size // BLOCK)
+    pad = n_blocks * BLOCK - size
 
-    def flat(x, tail, fill=None):  # (shape + tail) -> (n_chunks, CHUNK) + tail, padded with `fill` (or x[0])
+    def blocks(x, tail, fill=None):  # (shape + tail) -> (n_blocks, BLOCK) + tail, padded with `fill` (or x[0])
         x = jnp.broadcast_to(x, shape + tail).reshape((size,) + tail)
         fill = jnp.broadcast_to(x[0] if fill is None else fill, (pad,) + tail)
-        return jnp.concatenate([x, fill]).reshape((n_chunks, CHUNK) + tail)
+        return jnp.concatenate([x, fill]).reshape((n_blocks, BLOCK) + tail)
 
-    zhat = jnp.array([0.0, 0.0, 1.0])
-    scalar = [x.ndim == 0 for x in params]  # scalar params are closed over, per-pair ones are chunked
-    per_pair = [flat(x, ()) for x, sc in zip(params, scalar, strict=True) if not sc]
+    below = jnp.array([0.0, 0.0, -1.0])  # padding below the horizon: 0, and no series work
+    per_pair = [blocks(x, ()) for x, sc in zip(params, scalar, strict=True) if not sc]
 
     def one(args):
         it = iter(args[2:])
         p = [x if sc else next(it) for x, sc in zip(params, scalar, strict=True)]
         return _he_dd(*p, args[0], args[1])
 
-    out = jax.lax.map(one, (flat(wi, (3,), zhat), flat(wo, (3,), zhat), *per_pair))
-    return out.reshape((n_chunks * CHUNK, 3))[:size].reshape(shape + (3,))
+    out = jax.lax.map(one, (blocks(wi, (3,), below), blocks(wo, (3,), below), *per_pair))
+    return out.reshape((n_blocks * BLOCK, 3))[:size].reshape(shape + (3,))
 
 
 def regime(sigma0, tau, wi, wo):
