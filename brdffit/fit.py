@@ -299,8 +299,9 @@ class FitConfig:
     grid_points: int = 48  # approximate number of grid starts per model (spread over the shape dims)
     n_starts: int = 3  # LM runs from the best grid points
     max_steps: int = 200
-    rtol: float = 1e-5  # Cauchy termination: relative change of u and of each residual between steps
-    atol: float = 1e-9
+    ftol: float = 1e-10  # stop when an accepted step lowers the cost ||r||² by less than ftol relative ...
+    xtol: float = 1e-7  # ... and moves no box coordinate by more than xtol (see DampedGaussNewton)
+    coarse_ftol: float = 1e-6  # the same rule, looser, for the LM runs on the coarse set (they only seed the polish)
     polish: bool = True  # final LM on the full measurement set
     full_stride: tuple[int, int, int] = (1, 1, 1)  # (1, 1, 1) is the standard set of DESIGN §5
     metric: str = "ngan"  # objective: "ngan" (DESIGN §5) or "low-e2" (Löw et al. 2012, log residuals)
@@ -354,42 +355,73 @@ def _quiet(**kwargs):
 
 class _BoxState(eqx.Module):
     y: jax.Array
-    jtj: jax.Array  # (p, p) Gauss–Newton matrix JᵀJ, active columns removed
+    jtj: jax.Array  # (p, p) Gauss–Newton matrix JᵀJ, active rows/columns removed
     grad: jax.Array  # (p,) Jᵀr, active entries removed
     free: jax.Array  # (p,) 1 for free coordinates, 0 for active ones
+    s_term: jax.Array  # (p, p) secant estimate of S = Σ r_i ∇²r_i (full, not masked)
+    grad_full: jax.Array  # (p,) Jᵀr at y, unmasked (for the next secant pair)
+    started: jax.Array  # bool: y, grad_full hold a previous accepted point
 
 
 class BoxDescent(optx.AbstractDescent):
-    """Levenberg–Marquardt steps (JᵀJ + λI)δ = −Jᵀr on the box [0, 1]^p, projected with an active set
-    (Bertsekas 1982, "Projected Newton methods for optimization problems with simple constraints").
+    """Levenberg–Marquardt steps (JᵀJ + S + λI)δ = −Jᵀr on the box [0, 1]^p, projected with an active set
+    (Bertsekas 1982, "Projected Newton methods for optimization problems with simple constraints"), with a
+    structured secant estimate S of the second-order part of the Hessian.
 
-    Coordinates on a bound whose gradient pushes outward are active: their rows and columns of JᵀJ are removed,
-    so the step of the free coordinates ignores them and theirs is exactly 0; the step is then clipped into the
-    box. Without the active set the coupled step mis-steers the free coordinates whenever one sits on a bound
-    (e.g. a Fresnel F0 at 1) and the solve crawls for hundreds of iterations. The p × p system (p ≤ 3) is
-    solved directly; λ = 1/step_size comes from the trust-region search. `lower`/`upper` are the box
-    (default [0, 1] for every coordinate; ±inf leaves a coordinate unbounded).
+    Active set: coordinates on a bound whose gradient pushes outward are active; their rows and columns are
+    removed, so the step of the free coordinates ignores them and theirs is exactly 0; the step is then clipped
+    into the box. Without it the coupled step mis-steers the free coordinates whenever one sits on a bound
+    (e.g. a Fresnel F0 at 1) and the solve crawls for hundreds of iterations.
+
+    Secant term: the fits are large-residual problems (measured data is not in any model's range), where
+    Gauss–Newton converges only linearly, at the rate ‖(JᵀJ)⁻¹S‖ with S = Σ r_i ∇²r_i (Dennis & Schnabel 1983,
+    Thm 10.2.1; e.g. 0.35 for GGX on blue-acrylic: a dozen steps on the full set). As in NL2SOL (Dennis, Gay &
+    Welsch 1981), S is learned from successive accepted points: with s = y₊ − y and the structured secant
+    y# = Jᵀ₊r₊ − Jᵀr − Jᵀ₊J₊ s (≈ S s to first order), a symmetric rank-one update S ← S + vvᵀ/(vᵀs),
+    v = y# − S s (Nocedal & Wright 2006, Eq. 6.24; skipped when |vᵀs| < 1e-8‖v‖‖s‖), so that after p
+    independent steps the model Hessian JᵀJ + S is close to the true one and convergence is superlinear.
+    A step uses JᵀJ + S only where JᵀJ + S + λI is positive definite on the free coordinates (then it is a
+    descent direction); otherwise the plain Gauss–Newton matrix. The p × p system (p ≤ 3 shape params, a
+    dozen in the Löw E2 stage) is solved directly; λ = 1/step_size comes from the trust-region search.
+    `lower`/`upper` are the box (default [0, 1] for every coordinate; ±inf leaves a coordinate unbounded).
     """
 
     lower: object = 0.0
     upper: object = 1.0
+    s_init: object = None  # (p, p) initial S (e.g. the one learned on the coarse set), default 0
 
     def init(self, y, f_info_struct):
         p = y.shape[0]
-        return _BoxState(y, jnp.zeros((p, p), y.dtype), jnp.zeros((p,), y.dtype), jnp.ones((p,), y.dtype))
+        zeros, square = jnp.zeros((p,), y.dtype), jnp.zeros((p, p), y.dtype)
+        s0 = square if self.s_init is None else jnp.asarray(self.s_init, y.dtype)
+        return _BoxState(y, square, zeros, jnp.ones((p,), y.dtype), s0, zeros, jnp.asarray(False))
 
     def query(self, y, f_info, state):
         jac = f_info.jac.as_matrix()  # (M, p): p forward-mode columns (see _narrow_jacobian)
         grad = jac.T @ f_info.residual
+        jtj = jac.T @ jac
+        # secant pair from the previous accepted point
+        s = y - state.y
+        v = (grad - state.grad_full - jtj @ s) - state.s_term @ s
+        den = v @ s
+        update = state.started & (jnp.abs(den) > 1e-8 * jnp.linalg.norm(v) * jnp.linalg.norm(s)) & (den != 0.0)
+        s_term = jnp.where(update, state.s_term + jnp.outer(v, v) / jnp.where(update, den, 1.0), state.s_term)
+        s_term = jnp.where(jnp.all(jnp.isfinite(s_term)), s_term, 0.0)
         active = ((y <= self.lower) & (grad > 0.0)) | ((y >= self.upper) & (grad < 0.0))
         free = jnp.where(active, 0.0, 1.0).astype(y.dtype)
-        jtj = (jac.T @ jac) * free[:, None] * free[None, :]
-        return _BoxState(y, jtj, grad * free, free)
+        mask = free[:, None] * free[None, :]
+        return _BoxState(y, jtj * mask, grad * free, free, s_term, grad, jnp.asarray(True))
 
     def step(self, step_size, state):
         lam = jnp.where(step_size > 1e-300, 1.0 / jnp.maximum(step_size, 1e-300), 1e300)
         p = state.y.shape[0]
-        a = state.jtj + lam * jnp.eye(p, dtype=state.y.dtype) + jnp.diag(1.0 - state.free)
+        diag = jnp.diagonal(state.jtj)
+        scale = jnp.maximum(diag, 1e-12 * jnp.maximum(jnp.max(diag), 1e-300))  # Marquardt's diag(JᵀJ) scaling
+        a_gn = state.jtj + lam * jnp.diag(scale) + jnp.diag(1.0 - state.free)
+        a_sec = a_gn + state.s_term * state.free[:, None] * state.free[None, :]
+        use_sec = jnp.min(jnp.linalg.eigvalsh(a_sec)) > 1e-12 * jnp.max(jnp.abs(jnp.diagonal(a_gn)))
+        del p
+        a = jnp.where(use_sec, a_sec, a_gn)
         delta = -jnp.linalg.solve(a, state.grad) * state.free
         ok = jnp.all(jnp.isfinite(delta))
         delta = jnp.where(ok, delta, 0.0)
@@ -397,31 +429,78 @@ class BoxDescent(optx.AbstractDescent):
         return y_diff, optx.RESULTS.where(ok, optx.RESULTS.successful, optx.RESULTS.nonlinear_divergence)
 
 
+class _TrustRegion(optx.ClassicalTrustRegion):
+    """optimistix's classical trust-region update of step_size = 1/λ, started at `initial` instead of 1."""
+
+    initial: float = 1.0
+
+    def init(self, y, f_info_struct):
+        state = super().init(y, f_info_struct)
+        return eqx.tree_at(lambda s: s.step_size, state, jnp.asarray(self.initial, y.dtype))
+
+
 class DampedGaussNewton(optx.AbstractGaussNewton):
     """Levenberg–Marquardt (Levenberg 1944; Marquardt 1963) on the box of the bounds, from optimistix parts:
     the projected active-set damped step of `BoxDescent` with optimistix's classical trust-region update of
     λ = 1/step_size (Gould et al. 2005 constants). Residuals are relative (`_weights`), so the tolerances
     and λ are scale-free.
+
+    Termination (replacing optimistix's Cauchy rule, which asks every one of the ~3M residual components to
+    change by less than atol + rtol·|r_i| and so keeps a large-residual fit crawling for tens of linearly
+    converging steps after the cost has settled): stop after an accepted step that lowered ||r||² by at most
+    ftol·||r||² and moved no coordinate by more than xtol — the ftol/xtol rule of MINPACK's lmder
+    (Moré 1978, "The Levenberg–Marquardt algorithm: implementation and theory", §8), both required.
     """
 
-    rtol: float
-    atol: float
+    rtol: float  # unused by the rule above (optimistix's interface); set to ftol
+    atol: float  # unused by the rule above; set to xtol
+    ftol: float = 1e-10
+    xtol: float = 1e-7
     norm: Callable = optx.max_norm
     descent: BoxDescent = BoxDescent()
-    search: optx.ClassicalTrustRegion = optx.ClassicalTrustRegion()
+    search: optx.ClassicalTrustRegion = _TrustRegion()
     verbose: Callable = _quiet
 
+    def step(self, fn, y, args, options, state, tags):
+        y_new, new_state, aux = super().step(fn, y, args, options, state, tags)
+        accepted = new_state.num_accepted_steps > state.num_accepted_steps
+        cost_old = jnp.sum(state.f_info.residual**2)
+        cost_new = jnp.sum(new_state.f_info.residual**2)
+        small_f = cost_old - cost_new <= self.ftol * cost_new
+        small_y = jnp.max(jnp.abs(y_new - y), initial=0.0) <= self.xtol
+        terminate = accepted & ~state.first_step & small_f & small_y
+        return y_new, eqx.tree_at(lambda s: s.terminate, new_state, terminate), aux
 
-def _solver(config: FitConfig, lower=0.0, upper=1.0):
-    return DampedGaussNewton(rtol=config.rtol, atol=config.atol, descent=BoxDescent(lower, upper))
+
+HIGH_CUTOFF = 0.75
+INITIAL_STEP = 100.0
 
 
-def _solve(problem: Problem, u0, args, config: FitConfig):
+def _solver(config: FitConfig, lower=0.0, upper=1.0, ftol=None, s_init=None):
+    ftol = config.ftol if ftol is None else ftol
+    return DampedGaussNewton(
+        rtol=ftol,
+        atol=config.xtol,
+        ftol=ftol,
+        xtol=config.xtol,
+        descent=BoxDescent(lower, upper, s_init),
+        search=_TrustRegion(high_cutoff=HIGH_CUTOFF, initial=INITIAL_STEP),
+    )
+
+
+def _solve(problem: Problem, u0, args, config: FitConfig, ftol=None, s_init=None):
+    """LM from u0; returns (u, cost ||r||², steps, converged, S) with S the final secant term of BoxDescent."""
     sol = optx.least_squares(
-        problem.residual, _solver(config), u0, args=args, max_steps=config.max_steps, throw=False
+        problem.residual,
+        _solver(config, ftol=ftol, s_init=s_init),
+        u0,
+        args=args,
+        max_steps=config.max_steps,
+        throw=False,
     )
     r = problem.residual(sol.value, args)
-    return sol.value, jnp.sum(r**2), sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+    ok = sol.result == optx.RESULTS.successful
+    return sol.value, jnp.sum(r**2), sol.stats["num_steps"], ok, sol.state.descent_state.s_term
 
 
 def _fit_low_e2(pf: Problem, u, params, data, mset: MeasurementSet, config: FitConfig):
@@ -483,12 +562,12 @@ def _batch_fitter(model_name: str, config: FitConfig):
             costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
             starts = g[jnp.argsort(costs)[: min(config.n_starts, g.shape[0])]]
             # lax.map, not vmap: a batched while_loop with batched tangents runs ~4× slower on CPU
-            us, cs, steps, ok = jax.lax.map(lambda u0: _solve(pc, u0, args_c, config), starts)
+            us, cs, steps, ok, ss = jax.lax.map(lambda u0: _solve(pc, u0, args_c, config, config.coarse_ftol), starts)
             cs = jnp.where(jnp.isfinite(cs), cs, jnp.inf)
             best = jnp.argmin(cs)
             u, n, conv = us[best], steps[best], ok[best]
-            if config.polish:
-                u2, cost2, n2, conv2 = _solve(pf, u, args_f, config)
+            if config.polish:  # seeded with the coarse set's S (both sets' costs are normalised alike)
+                u2, cost2, n2, conv2, _ = _solve(pf, u, args_f, config, s_init=ss[best])
                 take = jnp.isfinite(cost2)
                 u = jnp.where(take, u2, u)
                 n = n + n2
