@@ -22,12 +22,16 @@ def run_fits(
     config: FitConfig = FitConfig(),
     batch_size: int | None = None,
     stream=None,
+    model_configs: dict | None = None,
 ) -> list[dict]:
     """Fit every model to every material; append each record to `out` as soon as its batch finishes.
 
     With `resume`, pairs already in `out` are skipped (and a partial last line from an interrupted write is
-    cut). Without it, `out` is started afresh. Returns the records written by this call.
+    cut). Without it, `out` is started afresh. `model_configs` maps a model name to its own FitConfig (the
+    others use `config`); materials are sampled once per distinct pair of measurement sets. Returns the
+    records written by this call.
     """
+    model_configs = dict(model_configs or {})
     stream = stream if stream is not None else sys.stderr
     for name in model_names:
         get_model(name)  # unknown names fail before any work
@@ -52,12 +56,17 @@ def run_fits(
         if not any(mats for _, mats in todo):
             continue
         progress.show(f"sampling {', '.join(m.name for m in chunk)}")
-        data_c, data_f = sample_materials(chunk, config)  # once per material, shared by all models
+        sampled = {}  # once per material and pair of sets, shared by the models that use them
         for model, mats in todo:
             if not mats:
                 continue
+            cfg = model_configs.get(model, config)
+            sets = (cfg.coarse_stride, cfg.full_stride)
+            if sets not in sampled:
+                sampled[sets] = sample_materials(chunk, cfg)
+            data_c, data_f = sampled[sets]
             idx = [chunk.index(m) for m in mats]
-            for res in fit_sampled(mats, data_c[idx], data_f[idx], model, config):
+            for res in fit_sampled(mats, data_c[idx], data_f[idx], model, cfg):
                 rec = res.to_json()
                 results_io.append_result(out, rec)
                 written.append(rec)

@@ -300,7 +300,7 @@ class FitConfig:
     n_starts: int = 3  # LM runs from the best grid points
     max_steps: int = 200
     ftol: float = 1e-10  # stop when an accepted step lowers the cost ||r||² by less than ftol relative ...
-    xtol: float = 1e-7  # ... and moves no box coordinate by more than xtol (see DampedGaussNewton)
+    xtol: float = 1e-5  # ... and moves no box coordinate by more than xtol (see DampedGaussNewton)
     coarse_ftol: float = 1e-6  # the same rule, looser, for the LM runs on the coarse set (they only seed the polish)
     polish: bool = True  # final LM on the full measurement set
     full_stride: tuple[int, int, int] = (1, 1, 1)  # (1, 1, 1) is the standard set of DESIGN §5
@@ -543,7 +543,7 @@ def _fit_low_e2(pf: Problem, u, params, data, mset: MeasurementSet, config: FitC
 def _batch_fitter(model_name: str, config: FitConfig):
     """The jitted batch fit of one model, compiled once per (model, config, data shapes).
 
-    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f) -> (u, steps, converged, params).
+    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f) -> (u, steps, converged, params, error).
     The measurement sets are arguments, not closed-over constants, so they are not baked into the program.
     """
     model = get_model(model_name)
@@ -576,7 +576,9 @@ def _batch_fitter(model_name: str, config: FitConfig):
         if config.metric == "low-e2":
             params, n2, conv = _fit_low_e2(pf, u, params, data_f, mset_f, config)
             n = n + n2
-        return u, n, conv, params
+        # the table's number: recomputed from the final params through the model's own eval (not the residual)
+        error = metrics.ngan_error(model.eval(model.params_from(params), mset_f.wi, mset_f.wo), data_f, mset_f)
+        return u, n, conv, params, error
 
     def batch(data_c, data_f, mset_c, mset_f):
         if len(jax.devices()) > 1:  # vmap, so the sharded material axis is partitioned across devices
@@ -584,11 +586,6 @@ def _batch_fitter(model_name: str, config: FitConfig):
         return jax.lax.map(lambda d: one(d[0], d[1], mset_c, mset_f), (data_c, data_f))
 
     return jax.jit(batch), space
-
-
-@functools.lru_cache(maxsize=64)
-def _jitted_eval(model_name: str):
-    return jax.jit(get_model(model_name).eval)
 
 
 def _device_put_batch(x):
@@ -637,8 +634,8 @@ def fit_arrays(
     fitter, space = _batch_fitter(model_name, config)
     dc = _device_put_batch(_pad_batch(data_coarse, m))
     dfull = _device_put_batch(_pad_batch(data_full, m))
-    u, steps, conv, params = jax.block_until_ready(fitter(dc, dfull, mset_coarse, mset_full))
-    u, steps, conv = (np.asarray(a)[:m] for a in (u, steps, conv))
+    u, steps, conv, params, errors = jax.block_until_ready(fitter(dc, dfull, mset_coarse, mset_full))
+    u, steps, conv, errors = (np.asarray(a)[:m] for a in (u, steps, conv, errors))
     params = {k: np.asarray(v)[:m] for k, v in params.items()}
     out = []
     for i in range(m):
@@ -648,9 +645,7 @@ def fit_arrays(
             v = np.asarray(p[prm.name], dtype=np.float64)
             named[prm.name] = [float(x) for x in v] if prm.rgb else float(v)
         named = space.canonical(named)
-        # the table's number: recomputed from the final params through the model's own eval
-        f = _jitted_eval(model_name)(model.params_from(named), mset_full.wi, mset_full.wo)
-        error = float(metrics.ngan_error(f, jnp.asarray(data_full[i]), mset_full))
+        error = float(errors[i])
         at_bound = []
         for j, prm in enumerate(space.params):
             if u[i][j] < 1e-6 or u[i][j] > 1 - 1e-6:

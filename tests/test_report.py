@@ -1,0 +1,149 @@
+"""`brdffit report` on a 3-material synthetic subset (quick fit config, no renders): the files it writes agree
+with each other — errors.csv with params.jsonl, the summary with errors.csv — and the documents reference
+figures that exist."""
+
+from __future__ import annotations
+
+import base64
+import csv
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from brdffit import report
+
+MATERIALS = ["synthetic:chalk", "synthetic:gold", "synthetic:two-lobe-plastic"]
+MODELS = ["lambert", "blinn-phong", "phong"]
+
+
+@pytest.fixture(scope="module")
+def built(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
+    res = report.build_report(MATERIALS, out, models=MODELS, render=False, quick=True)
+    return out, res
+
+
+def _csv(path):
+    with open(path, newline="", encoding="utf-8") as fh:
+        return list(csv.DictReader(fh))
+
+
+def test_errors_csv_matches_params_jsonl(built):
+    out, _ = built
+    records = [json.loads(line) for line in (out / "params.jsonl").read_text().splitlines() if line.strip()]
+    jsonl = {(r["material"], r["model"]): r["error"] for r in records}
+    rows = _csv(out / "errors.csv")
+    assert [r["material"] for r in rows] == ["chalk", "gold", "two-lobe-plastic"]
+    assert {(r["material"], m) for r in rows for m in MODELS} == set(jsonl)
+    for r in rows:
+        for m in MODELS:
+            assert float(r[f"ngan:{m}"]) == jsonl[(r["material"], m)]
+            e2 = float(r[f"e2:{m}"])
+            assert np.isfinite(e2) and e2 >= 0
+    assert {r["class"] for r in rows} == {"diffuse", "metal", "plastic"}
+
+
+def test_e2_is_the_standard_set_metric(built):
+    """E2 in errors.csv is metrics.low_e2 of the params on the standard set."""
+    import jax.numpy as jnp
+
+    from brdffit import metrics
+    from brdffit.data.sources import load_materials
+    from brdffit.measure import standard_set
+    from brdffit.models import get_model
+
+    out, _ = built
+    rec = next(json.loads(line) for line in (out / "params.jsonl").read_text().splitlines()
+               if json.loads(line)["material"] == "gold" and json.loads(line)["model"] == "blinn-phong")
+    mset = standard_set()
+    model = get_model("blinn-phong")
+    f = model.eval(model.params_from(rec["params"]), mset.wi, mset.wo)
+    data = jnp.asarray(load_materials("synthetic:gold")[0].sample(mset))
+    row = next(r for r in _csv(out / "errors.csv") if r["material"] == "gold")
+    assert float(row["e2:blinn-phong"]) == pytest.approx(float(metrics.low_e2(f, data, mset)), rel=1e-9)
+
+
+def test_summary_matches_errors_csv(built):
+    out, res = built
+    rows = _csv(out / "errors.csv")
+    summary = {r["model"]: r for r in _csv(out / "summary.csv")}
+    assert set(summary) == set(MODELS)
+    errs = {m: np.array([float(r[f"ngan:{m}"]) for r in rows]) for m in MODELS}
+    best = [min(MODELS, key=lambda m, r=r: float(r[f"ngan:{m}"])) for r in rows]
+    for m in MODELS:
+        s = summary[m]
+        assert float(s["median"]) == pytest.approx(np.median(errs[m]), rel=1e-12)
+        assert float(s["mean"]) == pytest.approx(np.mean(errs[m]), rel=1e-12)
+        assert float(s["p90"]) == pytest.approx(np.percentile(errs[m], 90), rel=1e-12)
+        assert int(s["best"]) == best.count(m)
+    # the returned summary and the Markdown table carry the same numbers
+    md = (out / "index.md").read_text()
+    for r in res["summary"]:
+        assert f"| {r['model']} | 3 | {r['median']:.4g} |" in md
+
+
+def test_documents_reference_existing_figures(built):
+    out, res = built
+    md = (out / "index.md").read_text()
+    refs = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert refs and "figures/sorted_errors.png" in refs
+    for ref in refs:
+        assert (out / ref).is_file(), ref
+    assert any(r.startswith("figures/slice_") for r in refs) and any(r.startswith("figures/lobes_") for r in refs)
+    assert not any("spheres_" in r for r in refs)  # --no-render
+    assert set(Path(p).name for p in res["figures"]) == {Path(r).name for r in refs}
+    # every referenced figure is embedded in the HTML, which links nothing outside itself
+    page = (out / "index.html").read_text()
+    embedded = re.findall(r'src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
+    assert len(embedded) == len(refs)
+    assert {base64.b64decode(e) for e in embedded} == {(out / r).read_bytes() for r in refs}
+    assert not re.search(r'(src|href)="(?!data:)[^"#]', page)
+    for needle in ("Conclusions", "synthetic bank", "sqrt( Σ_b w_b", "wall time",
+                   "blinn-phong vs phong"):
+        assert needle in md, needle
+
+
+def test_rebuild_reuses_fits(built, tmp_path):
+    """A rerun into the same folder fits nothing; --results seeds a fresh folder without writing FILE."""
+    out, _ = built
+    before = (out / "params.jsonl").read_text()
+    res = report.build_report(MATERIALS[:2], tmp_path, models=MODELS[:2], render=False, quick=True,
+                              results=out / "params.jsonl")
+    assert (out / "params.jsonl").read_text() == before
+    copied = [json.loads(line) for line in (tmp_path / "params.jsonl").read_text().splitlines()]
+    assert len(copied) == 4 and all(r["material"] in ("chalk", "gold") for r in copied)
+    assert "0 new fits" in (tmp_path / "index.md").read_text()
+    assert res["table"].materials == ["chalk", "gold"]
+
+
+def test_merl_class_table_covers_the_nbrdf_set():
+    classes = report.merl_classes()
+    assert len(classes) == 100
+    assert set(classes.values()) <= set(report.CLASSES)
+    for cls in report.FIGURE_CLASSES:
+        assert cls in classes.values()
+    nbrdf = Path(__file__).resolve().parents[2] / "shared" / "data" / "merl_nbrdf"
+    if nbrdf.is_dir():
+        assert {p.stem for p in nbrdf.glob("*.h5")} == set(classes)
+
+
+def test_bad_input_is_a_one_line_error(tmp_path, capsys):
+    """Unknown data or model raise BrdffitError (the CLI prints it as one line, exit 2)."""
+    import argparse
+
+    from brdffit.cli import VERBS, main
+    from brdffit.errors import BrdffitError
+
+    parser = argparse.ArgumentParser()
+    report.add_arguments(parser)
+    for argv in (["synthetic:nope"], ["synthetic:chalk", "--models", "no-such-model"]):
+        args = parser.parse_args(argv + ["--out", str(tmp_path), "--no-render", "--quick"])
+        with pytest.raises(BrdffitError):
+            report.run(args)
+    if "report" in VERBS:  # the verb is registered in brdffit.cli
+        assert main(["report", "synthetic:nope", "--out", str(tmp_path), "--no-render", "--quick"]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("brdffit: error:") and "\n" not in err
