@@ -200,6 +200,12 @@ def summary(table: Table) -> list[dict]:
     return rows
 
 
+def rank_key(row: dict):
+    """How models are ranked: median Ngan error, ties (e.g. ggx2 = ggx where the second lobe switches off)
+    broken by the mean."""
+    return (row["median"], row["mean"])
+
+
 def half_vs_mirror(table: Table) -> list[dict]:
     """Per pairing (half-vector model, mirror model): n, wins of the half-vector lobe, median and geometric-
     mean error ratio half / mirror."""
@@ -677,7 +683,7 @@ def build_report(
 
     # ---- numbers
     summ = summary(table)
-    by_median = sorted(summ, key=lambda r: r["median"])
+    by_median = sorted(summ, key=rank_key)
     best = by_median[0]["model"]
     hm = half_vs_mirror(table)
     gain = two_lobe_gain(table)
@@ -732,7 +738,8 @@ def build_report(
     _write_summary_csv(out / "summary.csv", summ)
     wall = time.perf_counter() - t_start
     timing = {"fit": t_fit, "eval": t_eval, "figures": t_fig, "render": t_render, "wall": wall,
-              "new_fits": len(written), "seeded": seeded, "config": config if written else None,
+              "new_fits": len(written), "seeded": seeded, "config": config,
+              "model_configs": model_configs(quick),
               "cpu": time.process_time() - cpu_start, "load": load_start}
     doc = _document(table, specs, materials, summ, hm, gain, pubcmp, above, chosen, per_mat, figs, out,
                     timing, pub_params is not None, published, render, (size, spp))
@@ -808,7 +815,7 @@ METRIC_TEXT = (
 
 def _conclusions(table, summ, hm, gain, pubcmp) -> list[str]:
     out = []
-    by = sorted(summ, key=lambda r: r["median"])
+    by = sorted(summ, key=rank_key)
     first, second = by[0], by[1] if len(by) > 1 else None
     n = len(table.materials)
     txt = f"**{first['model']}** ranks first by median Ngan error ({_fmt(first['median'])}"
@@ -933,7 +940,10 @@ def _document(table, specs, materials, summ, hm, gain, pubcmp, above, chosen, pe
         f"{timing['load']:.1f} at the start"
         + (" (above the CPU count: other jobs shared the machine)" if timing["load"] > (mach["usable_cpus"] or 1)
            else ""),
-        "fit config of this build's fits: " + (_config_text(cfg) if cfg else "none fitted (all from params.jsonl)"),
+        "fit config: " + _config_text(cfg)
+        + "".join(f"; {m}: {_config_text(c)}" for m, c in timing["model_configs"].items() if m in table.models)
+        + ("" if timing["new_fits"] else " (no new fits in this build: every fit was read from params.jsonl, "
+           "written by an earlier build of this report)"),
         "sum of per-fit seconds recorded in params.jsonl: "
         f"{sum(_f(r.get('seconds')) for r in table.records.values()):.0f} s (compilation included)",
     ])
@@ -943,13 +953,13 @@ def _document(table, specs, materials, summ, hm, gain, pubcmp, above, chosen, pe
         f"models (ties to the first), *best 1-lobe* the same among the one-lobe models (all but "
         f"{', '.join(sorted(TWO_LOBE))}).")
     rows = []
-    for r in sorted(summ, key=lambda r: r["median"]):
+    for r in sorted(summ, key=rank_key):
         rows.append([r["model"], r["n"], _fmt(r["median"]), _fmt(r["mean"]), _fmt(r["p90"]), r["best"],
                      "–" if r["best_one_lobe"] is None else r["best_one_lobe"], _fmt(r["median_e2"]),
                      f"{r['converged']}/{r['n']}", r["at_bound"], _fmt(r["median_seconds"], 3)])
     d.table(["model", "n", "median", "mean", "90th pct", "best", "best 1-lobe", "median E2", "converged",
              "at bound", "median s/fit"], rows)
-    best = min(summ, key=lambda r: r["median"])["model"]
+    best = min(summ, key=rank_key)["model"]
     d.img(rel(figs["sorted"]), f"Ngan error per material, sorted by the best model ({best}); log scale, one curve "
           "per model.")
 

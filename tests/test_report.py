@@ -143,7 +143,19 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
         args = parser.parse_args(argv + ["--out", str(tmp_path), "--no-render", "--quick"])
         with pytest.raises(BrdffitError):
             report.run(args)
-    if "report" in VERBS:  # the verb is registered in brdffit.cli
-        assert main(["report", "synthetic:nope", "--out", str(tmp_path), "--no-render", "--quick"]) == 2
-        err = capsys.readouterr().err.strip()
-        assert err.startswith("brdffit: error:") and "\n" not in err
+    assert "report" in VERBS
+    assert main(["report", "synthetic:nope", "--out", str(tmp_path), "--no-render", "--quick"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("brdffit: error:") and "\n" not in err
+
+
+def test_cli_report_verb_writes_the_report(tmp_path, capsys):
+    """`brdffit report DATA --models ... --out DIR` through the CLI entry point: exit 0, the files exist, and
+    the one-line summary names the output."""
+    from brdffit.cli import main
+
+    out = tmp_path / "rep"
+    assert main(["report", "synthetic:chalk", "--models", "lambert", "--out", str(out), "--no-render", "--quick"]) == 0
+    for name in ("index.md", "index.html", "errors.csv", "summary.csv", "params.jsonl"):
+        assert (out / name).is_file(), name
+    assert f"wrote {out / 'index.md'}" in capsys.readouterr().out
