@@ -164,7 +164,9 @@ def half_vs_mirror(pairs, errors: dict, materials, classes: dict, path) -> Path 
                 va="bottom", fontsize=8, color="0.3")
         ax.grid(alpha=0.3, which="both")
     axes[0][0].legend(loc="upper left", fontsize=8)
-    fig.suptitle("Half-vector vs mirror lobes: Ngan error of each material (log-log)", fontsize=11)
+    title = "Half-vector vs mirror lobes: Ngan error of each material (log-log)"
+    fig.suptitle(title if len(pairs) > 1 else "Half-vector vs mirror lobes\n(Ngan error per material, log-log)",
+                 fontsize=11)
     return save(fig, path)
 
 
