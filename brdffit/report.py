@@ -141,8 +141,9 @@ class Table:
     classes: dict[str, str]
     models: list[str]
     records: dict = field(default_factory=dict)  # (material, model) -> params.jsonl record
-    ngan: dict = field(default_factory=dict)  # -> `error` of the record (NaN if null)
+    ngan: dict = field(default_factory=dict)  # -> the table's Ngan error (the standard-set one once scored)
     ngan_std: dict = field(default_factory=dict)  # -> Ngan error recomputed on the standard set
+    fit_error: dict = field(default_factory=dict)  # -> `error` of the record (the fitter's set; NaN if null)
     e2: dict = field(default_factory=dict)  # -> Löw E2 on the standard set
     published: dict = field(default_factory=dict)  # (material, model) -> published params' Ngan error
     published_gb: dict = field(default_factory=dict)  # -> same with G, B × GB_SCALE
@@ -161,7 +162,8 @@ class Table:
     def ranked_fits(self, material: str, n: int) -> list[dict]:
         ms = sorted((m for m in self.models if np.isfinite(self.ngan.get((material, m), np.nan))),
                     key=lambda m: self.ngan[(material, m)])
-        return [self.records[(material, m)] for m in ms[:n]]
+        # the records with the table's (standard-set) error, which the figures and the text show
+        return [dict(self.records[(material, m)], error=self.ngan[(material, m)]) for m in ms[:n]]
 
 
 def summary(table: Table) -> list[dict]:
@@ -680,6 +682,10 @@ def build_report(
     t0 = time.perf_counter()
     evaluate(table, materials, pub_params, stream)
     t_eval = time.perf_counter() - t0
+    # every table number is the standard-set error of the fit's params (a fit polished on a subset, e.g. he or
+    # --quick, reports its subset value in params.jsonl; that value is kept in table.fit_error)
+    table.fit_error = dict(table.ngan)
+    table.ngan.update(table.ngan_std)
 
     # ---- numbers
     summ = summary(table)
@@ -918,16 +924,19 @@ def _document(table, specs, materials, summ, hm, gain, pubcmp, above, chosen, pe
     d.ul(_data_text(specs, materials))
     d.p("**Metric** (DESIGN.md §5), the Ngan et al. 2005 error on the standard measurement set:")
     d.code(METRIC_TEXT)
-    agree = [abs(table.ngan_std[k] / table.ngan[k] - 1.0) for k in table.records
-             if np.isfinite(table.ngan.get(k, np.nan)) and table.ngan[k] > 0 and k in table.ngan_std]
-    dev = max(agree) if agree else 0.0
-    if dev < 1e-6:
-        d.p(f"The `error` of every params.jsonl line was recomputed here from its params on the standard set and "
-            f"agrees to {dev:.1e} (relative).")
+    dev = [abs(table.ngan_std[k] / table.fit_error[k] - 1.0) for k in table.records
+           if np.isfinite(table.fit_error.get(k, np.nan)) and table.fit_error[k] > 0 and k in table.ngan_std]
+    same = [x for x in dev if x < 1e-6]
+    text = ("Every error in the tables, figures and `errors.csv` is recomputed here from the fit's params on the "
+            "standard set. ")
+    if len(same) == len(dev):
+        text += (f"It agrees with the `error` of every params.jsonl line (the fitter's own value) to "
+                 f"{max(dev, default=0.0):.1e} relative.")
     else:
-        d.p(f"Some fits were scored on a subsampled set (e.g. `--quick`): their params.jsonl `error`, used in the "
-            f"tables, differs from the standard-set recomputation by up to {dev:.2%} (E2 is always on the standard "
-            "set).")
+        text += (f"For {len(same)} of {len(dev)} fits it agrees with the params.jsonl `error` to 1e-6; the other "
+                 f"{len(dev) - len(same)} were polished on a subsampled set (see the fit config below), where "
+                 f"params.jsonl holds the subset's value, up to {max(dev):.2%} away.")
+    d.p(text)
     mach = _machine()
     cfg = timing["config"]
     d.ul([

@@ -32,15 +32,31 @@ def _csv(path):
 
 
 def test_errors_csv_matches_params_jsonl(built):
+    """Each errors.csv Ngan cell is the standard-set error of that pair's params.jsonl params (recomputed here
+    independently); the fits were made with --quick, so the params.jsonl `error` (the fitter's value on its
+    subsampled set) is close to it but not equal."""
+    import jax.numpy as jnp
+
+    from brdffit import metrics
+    from brdffit.data.sources import load_materials
+    from brdffit.measure import standard_set
+    from brdffit.models import get_model
+
     out, _ = built
     records = [json.loads(line) for line in (out / "params.jsonl").read_text().splitlines() if line.strip()]
-    jsonl = {(r["material"], r["model"]): r["error"] for r in records}
+    jsonl = {(r["material"], r["model"]): r for r in records}
     rows = _csv(out / "errors.csv")
     assert [r["material"] for r in rows] == ["chalk", "gold", "two-lobe-plastic"]
     assert {(r["material"], m) for r in rows for m in MODELS} == set(jsonl)
+    mset = standard_set()
     for r in rows:
+        data = jnp.asarray(load_materials(f"synthetic:{r['material']}")[0].sample(mset))
         for m in MODELS:
-            assert float(r[f"ngan:{m}"]) == jsonl[(r["material"], m)]
+            rec, model = jsonl[(r["material"], m)], get_model(m)
+            f = model.eval(model.params_from(rec["params"]), mset.wi, mset.wo)
+            std = float(metrics.ngan_error(f, data, mset))
+            assert float(r[f"ngan:{m}"]) == pytest.approx(std, rel=1e-9)
+            assert float(r[f"ngan:{m}"]) == pytest.approx(rec["error"], rel=0.1)
             e2 = float(r[f"e2:{m}"])
             assert np.isfinite(e2) and e2 >= 0
     assert {r["class"] for r in rows} == {"diffuse", "metal", "plastic"}
