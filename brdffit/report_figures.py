@@ -129,6 +129,19 @@ def sorted_errors(materials, errors: dict, models, sort_model: str, style, path)
     return save(fig, path)
 
 
+def _diagonal_log_axes(ax, values, colour) -> None:
+    """Square log-log axes spanning the finite positive `values` (with a margin) and the y = x diagonal."""
+    v = values[np.isfinite(values) & (values > 0)]
+    lo, hi = float(v.min()) * 0.8, float(v.max()) * 1.25
+    ax.plot([lo, hi], [lo, hi], color=colour, lw=1, ls="--")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlim(lo, hi)
+    ax.set_ylim(lo, hi)
+    ax.set_aspect("equal")
+    _plain_log(ax)
+
+
 def half_vs_mirror(pairs, errors: dict, materials, classes: dict, path) -> Path | None:
     """Scatter per pairing: mirror-lobe error (x) vs half-vector-lobe error (y), log-log, points by class."""
     pairs = [p for p in pairs if any((m, p[0]) in errors and (m, p[1]) in errors for m in materials)]
@@ -145,15 +158,7 @@ def half_vs_mirror(pairs, errors: dict, materials, classes: dict, path) -> Path 
             sel = np.array([classes.get(m) == cls for m in mats], dtype=bool)
             if sel.any():
                 ax.scatter(xs[sel], ys[sel], s=18, color=col, label=cls, alpha=0.85, edgecolor="none")
-        lo = float(min(xs.min(), ys.min())) * 0.8
-        hi = float(max(xs.max(), ys.max())) * 1.25
-        ax.plot([lo, hi], [lo, hi], color="0.4", lw=1, ls="--")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlim(lo, hi)
-        ax.set_ylim(lo, hi)
-        ax.set_aspect("equal")
-        _plain_log(ax)
+        _diagonal_log_axes(ax, np.concatenate([xs, ys]), "0.4")
         wins = int(np.sum(ys < xs))
         ratio = float(np.median(ys / xs))
         ax.set_title(f"{half} vs {mirror}\nhalf-vector lower on {wins}/{len(mats)}, median ratio {ratio:.3g}",
@@ -216,16 +221,7 @@ def published_scatter(pub_models, materials, errors, published, published_gb, pa
         gb = np.array([published_gb[(k, model)] for k in mats])
         ax.scatter(raw, ours, s=12, color="0.55", label="published as given", edgecolor="none")
         ax.scatter(gb, ours, s=12, color="tab:blue", label="published, G,B × 1.15, 1.66", edgecolor="none")
-        allv = np.concatenate([ours, raw, gb])
-        allv = allv[np.isfinite(allv) & (allv > 0)]
-        lo, hi = float(allv.min()) * 0.8, float(allv.max()) * 1.25
-        ax.plot([lo, hi], [lo, hi], color="0.3", lw=1, ls="--")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlim(lo, hi)
-        ax.set_ylim(lo, hi)
-        ax.set_aspect("equal")
-        _plain_log(ax)
+        _diagonal_log_axes(ax, np.concatenate([ours, raw, gb]), "0.3")
         ax.set_title(f"{model}: ours lower on {int(np.sum(ours < np.minimum(raw, gb)))}/{len(mats)}",
                      fontsize=9.5)
         ax.set_xlabel("published params' error", fontsize=9)
