@@ -404,7 +404,7 @@ class BoxDescent(optx.AbstractDescent):
         s = y - state.y
         v = (grad - state.grad_full - jtj @ s) - state.s_term @ s
         den = v @ s
-        update = state.started & (jnp.abs(den) > 1e-8 * jnp.linalg.norm(v) * jnp.linalg.norm(s)) & (den != 0.0)
+        update = state.started & (jnp.abs(den) > 1e-8 * jnp.linalg.norm(v) * jnp.linalg.norm(s))
         s_term = jnp.where(update, state.s_term + jnp.outer(v, v) / jnp.where(update, den, 1.0), state.s_term)
         s_term = jnp.where(jnp.all(jnp.isfinite(s_term)), s_term, 0.0)
         active = ((y <= self.lower) & (grad > 0.0)) | ((y >= self.upper) & (grad < 0.0))
@@ -414,13 +414,11 @@ class BoxDescent(optx.AbstractDescent):
 
     def step(self, step_size, state):
         lam = jnp.where(step_size > 1e-300, 1.0 / jnp.maximum(step_size, 1e-300), 1e300)
-        p = state.y.shape[0]
         diag = jnp.diagonal(state.jtj)
         scale = jnp.maximum(diag, 1e-12 * jnp.maximum(jnp.max(diag), 1e-300))  # Marquardt's diag(JᵀJ) scaling
         a_gn = state.jtj + lam * jnp.diag(scale) + jnp.diag(1.0 - state.free)
         a_sec = a_gn + state.s_term * state.free[:, None] * state.free[None, :]
         use_sec = jnp.min(jnp.linalg.eigvalsh(a_sec)) > 1e-12 * jnp.max(jnp.abs(jnp.diagonal(a_gn)))
-        del p
         a = jnp.where(use_sec, a_sec, a_gn)
         delta = -jnp.linalg.solve(a, state.grad) * state.free
         ok = jnp.all(jnp.isfinite(delta))
@@ -448,14 +446,12 @@ class DampedGaussNewton(optx.AbstractGaussNewton):
     Termination (replacing optimistix's Cauchy rule, which asks every one of the ~3M residual components to
     change by less than atol + rtol·|r_i| and so keeps a large-residual fit crawling for tens of linearly
     converging steps after the cost has settled): stop after an accepted step that lowered ||r||² by at most
-    ftol·||r||² and moved no coordinate by more than xtol — the ftol/xtol rule of MINPACK's lmder
+    rtol·||r||² and moved no coordinate by more than atol — the ftol/xtol rule of MINPACK's lmder
     (Moré 1978, "The Levenberg–Marquardt algorithm: implementation and theory", §8), both required.
     """
 
-    rtol: float  # unused by the rule above (optimistix's interface); set to ftol
-    atol: float  # unused by the rule above; set to xtol
-    ftol: float = 1e-10
-    xtol: float = 1e-7
+    rtol: float  # MINPACK's ftol: relative decrease of the cost
+    atol: float  # MINPACK's xtol: largest move of a (box) coordinate
     norm: Callable = optx.max_norm
     descent: BoxDescent = BoxDescent()
     search: optx.ClassicalTrustRegion = _TrustRegion()
@@ -466,8 +462,8 @@ class DampedGaussNewton(optx.AbstractGaussNewton):
         accepted = new_state.num_accepted_steps > state.num_accepted_steps
         cost_old = jnp.sum(state.f_info.residual**2)
         cost_new = jnp.sum(new_state.f_info.residual**2)
-        small_f = cost_old - cost_new <= self.ftol * cost_new
-        small_y = jnp.max(jnp.abs(y_new - y), initial=0.0) <= self.xtol
+        small_f = cost_old - cost_new <= self.rtol * cost_new
+        small_y = jnp.max(jnp.abs(y_new - y), initial=0.0) <= self.atol
         terminate = accepted & ~state.first_step & small_f & small_y
         return y_new, eqx.tree_at(lambda s: s.terminate, new_state, terminate), aux
 
@@ -481,8 +477,6 @@ def _solver(config: FitConfig, lower=0.0, upper=1.0, ftol=None, s_init=None):
     return DampedGaussNewton(
         rtol=ftol,
         atol=config.xtol,
-        ftol=ftol,
-        xtol=config.xtol,
         descent=BoxDescent(lower, upper, s_init),
         search=_TrustRegion(high_cutoff=HIGH_CUTOFF, initial=INITIAL_STEP),
     )
