@@ -73,7 +73,7 @@ def report_config():
 def model_configs(quick: bool = False) -> dict:
     """Per-model overrides of the report's fit config. He's lobe costs ~30× a GGX evaluation (a series per
     bin), so it is polished on every other θd and φd bin (227k of the 910k bins, the same sets its recovery
-    test uses); its error, like every fit's, is then recomputed on the standard set (`ngan_std`)."""
+    test uses); its error, like every fit's, is then recomputed on the standard set (`Table.ngan`)."""
     from brdffit.fit import FitConfig
 
     if quick:
@@ -141,8 +141,7 @@ class Table:
     classes: dict[str, str]
     models: list[str]
     records: dict = field(default_factory=dict)  # (material, model) -> params.jsonl record
-    ngan: dict = field(default_factory=dict)  # -> the table's Ngan error (the standard-set one once scored)
-    ngan_std: dict = field(default_factory=dict)  # -> Ngan error recomputed on the standard set
+    ngan: dict = field(default_factory=dict)  # -> Ngan error of the record's params on the standard set
     fit_error: dict = field(default_factory=dict)  # -> `error` of the record (the fitter's set; NaN if null)
     e2: dict = field(default_factory=dict)  # -> Löw E2 on the standard set
     published: dict = field(default_factory=dict)  # (material, model) -> published params' Ngan error
@@ -271,10 +270,10 @@ def published_comparison(table: Table) -> list[dict]:
     rows = []
     for model in [v[0] for v in NGAN_CLASSES.values()]:
         mats = [m for m in table.materials if (m, model) in table.published
-                and np.isfinite(table.ngan_std.get((m, model), np.nan))]
+                and np.isfinite(table.ngan.get((m, model), np.nan))]
         if not mats:
             continue
-        ours = np.array([table.ngan_std[(m, model)] for m in mats])
+        ours = np.array([table.ngan[(m, model)] for m in mats])
         pub = np.array([table.published[(m, model)] for m in mats])
         gb = np.array([table.published_gb[(m, model)] for m in mats])
         rows.append({"model": model, "n": len(mats), "median_ours": float(np.median(ours)),
@@ -317,7 +316,7 @@ def ours_above_published(table: Table) -> list[dict]:
     with an explanation computed from the two fits."""
     rows = []
     for (mat, model), pub in sorted(table.published.items()):
-        ours = table.ngan_std.get((mat, model), np.nan)  # same set as the published params' errors
+        ours = table.ngan.get((mat, model), np.nan)  # same set as the published params' errors
         gb = table.published_gb.get((mat, model), np.nan)
         if not np.isfinite(ours) or mat not in table.classes:
             continue
@@ -412,7 +411,7 @@ def evaluate(table: Table, materials, published: dict | None, stream=None) -> No
             if rec is None:
                 continue
             ngan, e2, _, _ = score(_model_values(model, rec["params"], mset), data, mset)
-            table.ngan_std[(mat.name, model)] = float(ngan)
+            table.ngan[(mat.name, model)] = float(ngan)
             table.e2[(mat.name, model)] = float(e2)
         for (pm, model), params in (published or {}).items():
             if pm != mat.name:
@@ -571,7 +570,7 @@ def _load_table(out_jsonl: Path, materials, models) -> Table:
             rec = latest.get((m.name, model))
             if rec is not None:
                 t.records[(m.name, model)] = rec
-                t.ngan[(m.name, model)] = _f(rec.get("error"))
+                t.fit_error[(m.name, model)] = _f(rec.get("error"))
     return t
 
 
@@ -682,10 +681,6 @@ def build_report(
     t0 = time.perf_counter()
     evaluate(table, materials, pub_params, stream)
     t_eval = time.perf_counter() - t0
-    # every table number is the standard-set error of the fit's params (a fit polished on a subset, e.g. he or
-    # --quick, reports its subset value in params.jsonl; that value is kept in table.fit_error)
-    table.fit_error = dict(table.ngan)
-    table.ngan.update(table.ngan_std)
 
     # ---- numbers
     summ = summary(table)
@@ -712,7 +707,7 @@ def build_report(
                                      table.classes, figdir / "half_vs_mirror.png")
     figs["two"] = rf.two_lobes(table.materials, table.ngan, table.classes, figdir / "ggx2_vs_ggx.png")
     if pub_params:
-        figs["pub"] = rf.published_scatter([r["model"] for r in pubcmp], table.materials, table.ngan_std,
+        figs["pub"] = rf.published_scatter([r["model"] for r in pubcmp], table.materials, table.ngan,
                                            table.published, table.published_gb, figdir / "published.png")
     mat_by_name = {m.name: m for m in materials}
     per_mat = {}
@@ -924,8 +919,8 @@ def _document(table, specs, materials, summ, hm, gain, pubcmp, above, chosen, pe
     d.ul(_data_text(specs, materials))
     d.p("**Metric** (DESIGN.md §5), the Ngan et al. 2005 error on the standard measurement set:")
     d.code(METRIC_TEXT)
-    dev = [abs(table.ngan_std[k] / table.fit_error[k] - 1.0) for k in table.records
-           if np.isfinite(table.fit_error.get(k, np.nan)) and table.fit_error[k] > 0 and k in table.ngan_std]
+    dev = [abs(table.ngan[k] / table.fit_error[k] - 1.0) for k in table.records
+           if np.isfinite(table.fit_error.get(k, np.nan)) and table.fit_error[k] > 0 and k in table.ngan]
     same = [x for x in dev if x < 1e-6]
     text = ("Every error in the tables, figures and `errors.csv` is recomputed here from the fit's params on the "
             "standard set. ")
