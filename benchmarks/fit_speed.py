@@ -10,11 +10,11 @@ set, `measurement_set(1)`, ~910k bins; `--quick`: stride (1, 2, 2)) to the same 
 * scipy ("the obvious alternative"): `least_squares(method="trf")` on the full parameter vector
   x = (kd RGB, ks RGB, shape params) in the model's own units, with the model's bounds (kd, ks >= 0, shape
   params in [lower, upper]), scipy's default tolerances, on the full set. Residuals are the ones brdffit
-  iterates: r = s·(f_p − f) with s = √(w cos²θi / 3W) / RMS(data) from brdffit's `_weights`, so
-  ||r||² = E² / RMS(data)² (the DESIGN §5 residual, up to one constant per material); f_p is built by
-  brdffit's own `Problem.lobes` / `Problem.combine`. The start is the one brdffit's grid picks: the best
+  projects: r = s·(f_p − f) with s = √(w cos²θi / 3W) / RMS(data) from brdffit's `varpro.target`, so
+  ||r||² = E² / RMS(data)² (the DESIGN §5 residual, up to one constant per material); f_p is built from
+  brdffit's own `Projection.lobes`. The start is the one brdffit's grid picks: the best
   point of `_grid(space, FitConfig().grid_points)` by the projected cost on the coarse set, with the
-  closed-form (NNLS) albedos at that point on the full set (brdffit's `Problem.params`). The residual and
+  closed-form (NNLS) albedos at that point on the full set (brdffit's `named_params`). The residual and
   its Jacobian are jitted JAX functions (forward mode, `jax.jacfwd`), so scipy gets the same model code;
   what is compared is the optimisation strategy. scipy's time includes finding the start (the same grid
   search brdffit does; also shown apart).
@@ -90,8 +90,9 @@ class ScipyFit:
         import jax
         import jax.numpy as jnp
 
-        from brdffit.fit import Problem, _grid, _weights, albedo_names, fit_space
+        from brdffit.fit import _grid, albedo_names, fit_space, named_params, projection
         from brdffit.models import get_model
+        from brdffit.varpro import target
 
         self.model = model = get_model(model_name)
         space = fit_space(model)
@@ -105,24 +106,24 @@ class ScipyFit:
         self.lower = np.array([0.0] * (3 * k) + [p.lower for p in model.shape_params])
         self.upper = np.array([np.inf] * (3 * k) + [p.upper for p in model.shape_params])
         grid = jnp.asarray(_grid(space, config.grid_points))
+        proj = projection(model)
 
         def start(data_c, data_f, mset_c, mset_f):
-            pc, pf = Problem(model, mset_c), Problem(model, mset_f)
-            args_c, args_f = _weights(mset_c, data_c), _weights(mset_f, data_f)
-            costs = jax.lax.map(lambda u: jnp.sum(pc.residual(u, args_c) ** 2), grid)
+            tg_c, tg_f = target(mset_c, data_c), target(mset_f, data_f)
+            costs = jax.lax.map(lambda u: proj.cost(u, tg_c), grid)
             costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
             u0 = grid[jnp.argmin(costs)]
-            p = pf.params(u0, args_f)  # shape params at u0 and the closed-form albedos on the full set
+            p = named_params(proj, u0, tg_f)  # shape params at u0 and the closed-form albedos on the full set
             x0 = jnp.concatenate([p[n] for n in self.names] + [jnp.reshape(p[n], (1,)) for n in shape_names])
-            return x0, args_f, jnp.sum(pf.residual(u0, args_f) ** 2)
+            return x0, tg_f, proj.cost(u0, tg_f)
 
-        def residual(x, args, mset):
-            _, s, data = args
-            pf = Problem(model, mset)
-            albedo = jnp.reshape(x[: 3 * k], (k, 3)).T  # (3, K) as Problem.albedos returns it
+        def residual(x, tg, mset):
+            del mset  # the target carries the directions
+            albedo = jnp.reshape(x[: 3 * k], (k, 3))  # (K, 3): kd, then one per lobe
             shape = {n: x[3 * k + i] for i, n in enumerate(shape_names)}
-            f = Problem.combine(pf.lobes(shape), albedo)
-            return (s[:, None] * (f - data)).ravel()
+            lobes = proj.lobes(shape, tg.wi, tg.wo)  # (L, N, 3)
+            f = albedo[0] / jnp.pi + jnp.einsum("lnc,lc->nc", lobes, albedo[1:])
+            return (jnp.sqrt(tg.s2)[:, None] * (f - tg.data.T)).ravel()
 
         del d
         self.start = jax.jit(start)

@@ -5,16 +5,17 @@ Method (DESIGN.md §7):
 * Objective. The Ngan error (DESIGN §5) is E² = Σ_b Σ_c r_bc² with residuals
   r_bc = √(w_b / 3W) · cosθi_b · (f_p,c(b) − f_c(b)), W = Σ_b w_b over valid bins. Invalid data bins
   (negative / non-finite) get zero weight.
-* Variable projection (Golub & Pereyra 1973, 2003). For fixed shape params the model is linear in the
-  albedos (kd, ks_1, ...). They are solved in closed form per channel with non-negativity: an exact NNLS by
-  enumerating the active sets of the ≤ 3 × ≤ 3 normal equations (every NNLS optimum solves the unconstrained
-  problem on its support, so the feasible subset with the lowest cost is optimal). Only the 1–3 shape params
-  are iterated on.
+* Variable projection (Golub & Pereyra 1973, 2003; `brdffit.varpro`). For fixed shape params the model is
+  linear in the albedos (kd, ks_1, ...). They are solved in closed form per channel with non-negativity (an
+  exact small NNLS) and only the 1–3 shape params are iterated on. Everything LM needs — ‖r‖², JᵀJ and Jᵀr of
+  the projected residual with its full Golub–Pereyra Jacobian — is a quadratic form in a few weighted
+  moments of the lobes, their forward-mode tangents and the data, formed in one pass over the bins; the
+  solver sees an equivalent (p + 1)-long compressed residual, never the 3N-long one.
 * Bounds. Each shape param lives in [lo, hi] as a function of a box coordinate u:
   θ = lo + (hi − lo)·u, or log θ = log lo + (log hi − log lo)·u for wide positive ranges, with the box
   coordinates u ∈ [0, 1] kept inside by a projected Levenberg–Marquardt step.
 * Starts. The reduced cost is evaluated on a coarse grid of the shape params on a subsampled measurement set;
-  Levenberg–Marquardt (optimistix, forward-mode Jacobian, the Jacobian is only 1–3 columns wide) runs from
+  Levenberg–Marquardt (optimistix, with the projected active-set step of `BoxDescent`) runs from
   the best few grid points on that subset, then the best is polished by LM on the full standard set.
 * Batching. Materials are batched with `vmap` and the batch axis is sharded across all JAX devices.
 * Honesty. Every result reports its Ngan error recomputed from the final params with `metrics.ngan_error`,
@@ -39,6 +40,7 @@ from brdffit import metrics
 from brdffit.errors import FitError
 from brdffit.measure import MeasurementSet, measurement_set
 from brdffit.models import LinearModel, Param, get_model
+from brdffit.varpro import COST_FLOOR, Projection, Target, target
 
 # ----------------------------------------------------------------------------------------------------------
 # Parameter spaces
@@ -129,123 +131,33 @@ def _from_param(p: Param, x):
 
 
 # ----------------------------------------------------------------------------------------------------------
-# Linear albedos: exact small NNLS
+# The projected problem
 
 
-def _subsets(k: int) -> np.ndarray:
-    """All non-empty supports of k basis functions, as a (2^k − 1, k) 0/1 array."""
-    return np.array([[(s >> j) & 1 for j in range(k)] for s in range(1, 2**k)], dtype=np.float64)
+def space_shape(space: FitSpace, u) -> dict:
+    """The model's shape params at box coordinates u."""
+    return space.to_shape({p.name: _to_param(p, u[i]) for i, p in enumerate(space.params)})
 
 
-def nnls_small(gram, rhs):
-    """argmin_{x ≥ 0} xᵀGx − 2bᵀx for small k (Lawson & Hanson 1974, Ch. 23, solved by enumerating supports).
-
-    gram (..., k, k) symmetric PSD, rhs (..., k). Returns (x, cost) with cost = xᵀGx − 2bᵀx (≤ 0).
-    """
-    k = rhs.shape[-1]
-    masks = jnp.asarray(_subsets(k))  # (S, k)
-    ridge = 1e-13 * jnp.maximum(jnp.max(jnp.abs(jnp.diagonal(gram, axis1=-2, axis2=-1)), axis=-1), 1e-300)
-    eye = jnp.eye(k)
-
-    def solve(mask):
-        outer = mask[:, None] * mask[None, :]
-        g = gram * outer + eye * (1.0 - mask) + ridge[..., None, None] * eye
-        b = rhs * mask
-        x = jnp.linalg.solve(g, b[..., None])[..., 0] * mask
-        cost = jnp.einsum("...i,...ij,...j->...", x, gram, x) - 2.0 * jnp.sum(rhs * x, axis=-1)
-        feasible = jnp.all(x >= 0.0, axis=-1)
-        return x, jnp.where(feasible, cost, jnp.inf)
-
-    xs, costs = jax.vmap(solve)(masks)  # (S, ..., k), (S, ...)
-    best = jnp.argmin(costs, axis=0)
-    x = jnp.take_along_axis(xs, best[None, ..., None], axis=0)[0]
-    cost = jnp.min(costs, axis=0)
-    empty = cost > 0.0  # x = 0 (cost 0) beats every feasible support
-    x = jnp.where(empty[..., None], 0.0, x)
-    return x, jnp.where(empty, 0.0, cost)
+def projection(model: LinearModel) -> Projection:
+    """`model`'s variable projection (brdffit.varpro) in the box coordinates of its `FitSpace`."""
+    space = fit_space(model)
+    return Projection(model, functools.partial(space_shape, space), len(space.params))
 
 
-# ----------------------------------------------------------------------------------------------------------
-# Problem definition
-
-
-class Problem:
-    """A model on one measurement set: basis functions, residuals, the reduced (projected) residual."""
-
-    def __init__(self, model: LinearModel, mset: MeasurementSet):
-        self.model = model
-        self.mset = mset
-        self.space = fit_space(model)
-        self.albedo_names = albedo_names(model)
-
-    def shape(self, u):
-        vals = {p.name: _to_param(p, u[i]) for i, p in enumerate(self.space.params)}
-        return self.space.to_shape(vals)
-
-    def lobes(self, shape) -> list:
-        """The lobes per unit albedo, each (N, 3) (none for Lambert); the diffuse basis 1/π is implicit."""
-        if not self.model.has_lobe:
-            return []
-        lobes = self.model.lobe(shape, self.mset.wi, self.mset.wo)
-        n = self.mset.wi.shape[0]
-        if lobes.ndim == 3:  # several lobes (L, N, 3)
-            return [jnp.broadcast_to(l, (n, 3)) for l in lobes]
-        return [jnp.broadcast_to(lobes, (n, 3))]
-
-    def albedos(self, lobes, q, data):
-        """Closed-form non-negative albedos per channel, (3, K) with K = 1 + len(lobes).
-
-        The normal equations are assembled from plain weighted sums (the diffuse basis is the constant 1/π),
-        which XLA fuses into a few passes over the data."""
-        qs = q[:, None]
-        ql = [qs * l for l in lobes]
-        k = 1 + len(lobes)
-        sum_q = jnp.sum(q)
-        g = [[None] * k for _ in range(k)]
-        g[0][0] = jnp.full((3,), sum_q / jnp.pi**2)
-        b = [jnp.sum(qs * data, axis=0) / jnp.pi]
-        for i, qli in enumerate(ql):
-            g[0][i + 1] = g[i + 1][0] = jnp.sum(qli, axis=0) / jnp.pi
-            b.append(jnp.sum(qli * data, axis=0))
-            for j in range(i, len(lobes)):
-                g[i + 1][j + 1] = g[j + 1][i + 1] = jnp.sum(qli * lobes[j], axis=0)
-        gram = jnp.stack([jnp.stack(row, axis=-1) for row in g], axis=-2)  # (3, k, k)
-        rhs = jnp.stack(b, axis=-1)  # (3, k)
-        x, _ = nnls_small(gram, rhs)
-        return x
-
-    @staticmethod
-    def combine(lobes, x):
-        """Model values (N, 3) from lobes and albedos x (3, K)."""
-        f = x[:, 0] / jnp.pi
-        for i, l in enumerate(lobes):
-            f = f + x[:, i + 1] * l
-        return f
-
-    def _residual(self, u, args):
-        q, scale, data = args
-        lobes = self.lobes(self.shape(u))
-        x = self.albedos(lobes, q, data)
-        return (scale[:, None] * (self.combine(lobes, x) - data)).ravel()
-
-    def residual(self, u, args):
-        """Relative weighted residuals (3N,) of the projected problem at box coordinates u."""
-        return _narrow_jacobian(self._residual)(u, args)
-
-    def params(self, u, args):
-        """Full named params (albedos solved) at box coordinates u."""
-        q, _, data = args
-        shape = self.shape(u)
-        x = self.albedos(self.lobes(shape), q, data)
-        out = dict(shape)
-        for i, name in enumerate(self.albedo_names):
-            out[name] = x[:, i]
-        return out
+def named_params(proj: Projection, u, tg: Target) -> dict:
+    """Full named params at box coordinates u: the shape params and the optimal albedos on `tg`."""
+    out = dict(proj.shape(u))
+    x = proj.albedos(u, tg)
+    for i, name in enumerate(albedo_names(proj.model)):
+        out[name] = x[:, i]
+    return out
 
 
 def _narrow_jacobian(fn):
     """fn(u, args) with a custom JVP that materialises the (M, p) Jacobian from p separate forward-mode passes
-    (p ≤ 3 here) and applies it as a matrix.
+    and applies it as a matrix (used by the Löw E2 stage, whose log residuals are not linear in the albedos,
+    so it iterates on the explicit long residual).
 
     Mathematically a no-op. It matters for speed: optimistix linearises the residual and lineax then pushes
     p basis tangents through it with `vmap`, and XLA's batched-tangent code for these long residuals is
@@ -273,18 +185,6 @@ def _narrow_jacobian(fn):
 def albedo_names(model: LinearModel) -> tuple[str, ...]:
     """Names of the linear RGB params: kd first, then the lobe scales."""
     return ("kd",) + tuple(p.name for p in model.lobe_albedos)
-
-
-def _weights(mset: MeasurementSet, data):
-    """(q, s, data): per-bin weight q = w cos²θi / (3 W) over valid bins (so E² = Σ q (f_p − f)²), the
-    residual scale s = √q / RMS(data) (the iterated residuals are relative, so tolerances and damping are
-    scale-free), and the data with invalid bins zeroed."""
-    valid = metrics.valid_mask(data)
-    w = jnp.where(valid, mset.weight, 0.0)
-    q = w * mset.cos_i**2 / (3.0 * jnp.sum(w))
-    data = jnp.where(valid[:, None], data, 0.0)
-    rms = jnp.sqrt(jnp.sum(q[:, None] * data**2))
-    return q, jnp.sqrt(q) / jnp.where(rms > 0, rms, 1.0), data
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -440,7 +340,7 @@ class _TrustRegion(optx.ClassicalTrustRegion):
 class DampedGaussNewton(optx.AbstractGaussNewton):
     """Levenberg–Marquardt (Levenberg 1944; Marquardt 1963) on the box of the bounds, from optimistix parts:
     the projected active-set damped step of `BoxDescent` with optimistix's classical trust-region update of
-    λ = 1/step_size (Gould et al. 2005 constants). Residuals are relative (`_weights`), so the tolerances
+    λ = 1/step_size (Gould et al. 2005 constants). Residuals are relative (`brdffit.varpro.target`), so the tolerances
     and λ are scale-free.
 
     Termination (replacing optimistix's Cauchy rule, which asks every one of the ~3M residual components to
@@ -462,7 +362,8 @@ class DampedGaussNewton(optx.AbstractGaussNewton):
         accepted = new_state.num_accepted_steps > state.num_accepted_steps
         cost_old = jnp.sum(state.f_info.residual**2)
         cost_new = jnp.sum(new_state.f_info.residual**2)
-        small_f = cost_old - cost_new <= self.rtol * cost_new
+        # at a zero-residual optimum the cost (formed from moments, brdffit.varpro) bottoms out at rounding noise
+        small_f = (cost_old - cost_new <= self.rtol * cost_new) | (cost_new <= COST_FLOOR)
         small_y = jnp.max(jnp.abs(y_new - y), initial=0.0) <= self.atol
         terminate = accepted & ~state.first_step & small_f & small_y
         return y_new, eqx.tree_at(lambda s: s.terminate, new_state, terminate), aux
@@ -482,22 +383,22 @@ def _solver(config: FitConfig, lower=0.0, upper=1.0, ftol=None, s_init=None):
     )
 
 
-def _solve(problem: Problem, u0, args, config: FitConfig, ftol=None, s_init=None):
-    """LM from u0; returns (u, cost ||r||², steps, converged, S) with S the final secant term of BoxDescent."""
+def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_init=None):
+    """LM from u0 on the compressed residual (brdffit.varpro); returns (u, cost ||r||², steps, converged, S)
+    with S the final secant term of BoxDescent."""
     sol = optx.least_squares(
-        problem.residual,
+        proj.compressed_residual(),
         _solver(config, ftol=ftol, s_init=s_init),
         u0,
-        args=args,
+        args=tg,
         max_steps=config.max_steps,
         throw=False,
     )
-    r = problem.residual(sol.value, args)
     ok = sol.result == optx.RESULTS.successful
-    return sol.value, jnp.sum(r**2), sol.stats["num_steps"], ok, sol.state.descent_state.s_term
+    return sol.value, proj.cost(sol.value, tg), sol.stats["num_steps"], ok, sol.state.descent_state.s_term
 
 
-def _fit_low_e2(pf: Problem, u, params, data, mset: MeasurementSet, config: FitConfig):
+def _fit_low_e2(proj: Projection, u, params, data, mset: MeasurementSet, config: FitConfig):
     """Refine all params (albedos included) for Löw et al. 2012's E2 (log residuals ln(1 + f cosθi)).
 
     E2 is not linear in the albedos, so variable projection does not apply: start from the Ngan-optimal
@@ -507,17 +408,18 @@ def _fit_low_e2(pf: Problem, u, params, data, mset: MeasurementSet, config: FitC
     w = jnp.where(valid, mset.weight, 0.0)
     sq = jnp.sqrt(w / (3.0 * jnp.sum(w)))
     target = jnp.log1p(jnp.where(valid[:, None], data, 0.0) * mset.cos_i[:, None])
-    names = pf.albedo_names
+    names = albedo_names(proj.model)
     k = len(names)
     z0 = jnp.concatenate([u, jnp.sqrt(jnp.stack([params[nm] for nm in names]).ravel())])
 
     def split(z):
         albedo = (z[u.shape[0] :] ** 2).reshape(k, 3)
-        return pf.shape(z[: u.shape[0]]), albedo
+        return proj.shape(z[: u.shape[0]]), albedo
 
     def residual(z, _):
         shape, albedo = split(z)
-        f = pf.combine(pf.lobes(shape), albedo.T)
+        lobes = proj.lobes(shape, mset.wi, mset.wo)  # (L, N, 3)
+        f = albedo[0] / jnp.pi + jnp.einsum("lnc,lc->nc", lobes, albedo[1:])
         return (sq[:, None] * (jnp.log1p(jnp.maximum(f, 0.0) * mset.cos_i[:, None]) - target)).ravel()
 
     p = u.shape[0]
@@ -546,29 +448,29 @@ def _batch_fitter(model_name: str, config: FitConfig):
     d = grid.shape[1]
 
     def one(data_c, data_f, mset_c, mset_f):
-        pc, pf = Problem(model, mset_c), Problem(model, mset_f)
-        args_c, args_f = _weights(mset_c, data_c), _weights(mset_f, data_f)
+        proj = projection(model)
+        tg_c, tg_f = target(mset_c, data_c), target(mset_f, data_f)
         if d == 0:
             u, n, conv = jnp.zeros((0,)), jnp.asarray(0), jnp.asarray(True)
         else:
             g = jnp.asarray(grid)
-            costs = jax.lax.map(lambda u: jnp.sum(pc.residual(u, args_c) ** 2), g)
+            costs = jax.lax.map(lambda u: proj.cost(u, tg_c), g)
             costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
             starts = g[jnp.argsort(costs)[: min(config.n_starts, g.shape[0])]]
-            # lax.map, not vmap: a batched while_loop with batched tangents runs ~4× slower on CPU
-            us, cs, steps, ok, ss = jax.lax.map(lambda u0: _solve(pc, u0, args_c, config, config.coarse_ftol), starts)
+            # lax.map, not vmap: a batched while_loop runs every start for the longest one's steps
+            us, cs, steps, ok, ss = jax.lax.map(lambda u0: _solve(proj, u0, tg_c, config, config.coarse_ftol), starts)
             cs = jnp.where(jnp.isfinite(cs), cs, jnp.inf)
             best = jnp.argmin(cs)
             u, n, conv = us[best], steps[best], ok[best]
             if config.polish:  # seeded with the coarse set's S (both sets' costs are normalised alike)
-                u2, cost2, n2, conv2, _ = _solve(pf, u, args_f, config, s_init=ss[best])
+                u2, cost2, n2, conv2, _ = _solve(proj, u, tg_f, config, s_init=ss[best])
                 take = jnp.isfinite(cost2)
                 u = jnp.where(take, u2, u)
                 n = n + n2
                 conv = jnp.where(take, conv2, False)
-        params = pf.params(u, args_f)
+        params = named_params(proj, u, tg_f)
         if config.metric == "low-e2":
-            params, n2, conv = _fit_low_e2(pf, u, params, data_f, mset_f, config)
+            params, n2, conv = _fit_low_e2(proj, u, params, data_f, mset_f, config)
             n = n + n2
         # the table's number: recomputed from the final params through the model's own eval (not the residual)
         error = metrics.ngan_error(model.eval(model.params_from(params), mset_f.wi, mset_f.wo), data_f, mset_f)
@@ -616,9 +518,7 @@ def fit_arrays(
     """
     model = get_model(model_name)
     if not isinstance(model, LinearModel):
-        raise FitError(
-            f"model {model_name!r} is not a kd/π + ks·lobe model; it can be evaluated but not fitted"
-        )
+        raise FitError(f"model {model_name!r} is not a kd/π + ks·lobe model; it can be evaluated but not fitted")
     data_coarse = np.asarray(data_coarse, dtype=np.float64)
     data_full = np.asarray(data_full, dtype=np.float64)
     m = data_full.shape[0]

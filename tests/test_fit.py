@@ -16,9 +16,10 @@ import scipy.optimize
 
 from brdffit import metrics
 from brdffit.errors import FitError
-from brdffit.fit import FitConfig, fit_arrays, nnls_small
+from brdffit.fit import FitConfig, fit_arrays
 from brdffit.measure import measurement_set
 from brdffit.models import get_model
+from brdffit.varpro import nnls_small
 
 FULL = measurement_set(1)  # the standard set of DESIGN §5
 COARSE = measurement_set(FitConfig().coarse_stride)
@@ -84,8 +85,9 @@ HE_KNOWN_FAILURE = pytest.mark.xfail(
 )
 
 
-@pytest.mark.parametrize("model_name", [pytest.param(m, marks=HE_KNOWN_FAILURE) if m == "he" else m
-                                        for m in RNG_RANGES])
+@pytest.mark.parametrize(
+    "model_name", [pytest.param(m, marks=HE_KNOWN_FAILURE) if m == "he" else m for m in RNG_RANGES]
+)
 def test_recovers_known_params(model_name):
     """Noise-free data from the model itself, 5 random parameter sets, the full standard set: the fit gets
     back to error < 1e-6 of the data's RMS and shape params within 1e-3 relative."""
@@ -157,8 +159,14 @@ def test_bound_hit_is_reported():
 
 def test_two_lobe_ggx_recovers_and_orders_lobes():
     model = get_model("ggx2")
-    truth = {"kd": [0.05, 0.1, 0.2], "ks": [0.6, 0.5, 0.4], "ks2": [0.2, 0.2, 0.3], "alpha": 0.3,
-             "alpha2": 0.05, "f0": 0.3}
+    truth = {
+        "kd": [0.05, 0.1, 0.2],
+        "ks": [0.6, 0.5, 0.4],
+        "ks2": [0.2, 0.2, 0.3],
+        "alpha": 0.3,
+        "alpha2": 0.05,
+        "f0": 0.3,
+    }
     p = model.params_from(truth)
     data_f = np.asarray(model.eval(p, SMALL.wi, SMALL.wo))[None]
     data_c = np.asarray(model.eval(p, SMALL_C.wi, SMALL_C.wo))[None]

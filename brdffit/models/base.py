@@ -91,13 +91,16 @@ class LinearModel(Model):
     """f = kd/π + ks ⊙ lobe(shape, wi, wo), zero below the horizon (Ngan et al. 2005, §4).
 
     `lobe_fn(shape, wi, wo)` returns the lobe per unit ks with shape (..., 3) (the three channels share the
-    shape params; a lobe may still vary per channel, e.g. He's wavelength dependence). `shape_params` are
-    the non-linear parameters the fitter iterates on; `has_lobe` is False for Lambert.
+    shape params). `rgb_lobe` says the lobe may differ per channel (He's wavelength dependence); otherwise
+    its three channels are equal (a scalar lobe broadcast), which the fitter uses to form each product of
+    lobe values once instead of per channel. `shape_params` are the non-linear parameters the fitter
+    iterates on; `has_lobe` is False for Lambert.
     """
 
     lobe_fn: Callable | None = None
     shape_params: tuple[Param, ...] = ()
     lobe_albedos: tuple[Param, ...] = ()
+    rgb_lobe: bool = False
 
     def lobe(self, shape, wi, wo):
         return self.lobe_fn(shape, wi, wo)
@@ -161,9 +164,7 @@ def get_model(name: str) -> Model:
     try:
         return REGISTRY[name]
     except KeyError:
-        raise UnknownModelError(
-            f"unknown model {name!r}; valid models: {', '.join(sorted(REGISTRY))}"
-        ) from None
+        raise UnknownModelError(f"unknown model {name!r}; valid models: {', '.join(sorted(REGISTRY))}") from None
 
 
 def fitted_models() -> list[str]:

@@ -407,4 +407,6 @@ SUMMARY = (
 if "he" in REGISTRY:  # re-import (e.g. importlib.reload): keep the first registration
     MODEL = REGISTRY["he"]
 else:
-    MODEL = register(linear_model("he", SHAPE_PARAMS, lobe, SUMMARY, reciprocal=True, energy_conserving=False))
+    MODEL = register(
+        linear_model("he", SHAPE_PARAMS, lobe, SUMMARY, reciprocal=True, energy_conserving=False, rgb_lobe=True)
+    )
