@@ -13,7 +13,7 @@ set, `measurement_set(1)`, ~910k bins; `--quick`: stride (1, 2, 2)) to the same 
   projects: r = s·(f_p − f) with s = √(w cos²θi / 3W) / RMS(data) from brdffit's `varpro.target`, so
   ||r||² = E² / RMS(data)² (the DESIGN §5 residual, up to one constant per material); f_p is built from
   brdffit's own `Projection.lobes`. The start is the one brdffit's grid picks: the best
-  point of `_grid(space, FitConfig().grid_points)` by the projected cost on the coarse set, with the
+  point of `start_grid(space, FitConfig())` by the projected cost on the coarse set, with the
   closed-form (NNLS) albedos at that point on the full set (brdffit's `named_params`). The residual and
   its Jacobian are jitted JAX functions (forward mode, `jax.jacfwd`), so scipy gets the same model code;
   what is compared is the optimisation strategy. scipy's time includes finding the start (the same grid
@@ -90,7 +90,7 @@ class ScipyFit:
         import jax
         import jax.numpy as jnp
 
-        from brdffit.fit import _grid, albedo_names, fit_space, named_params, projection
+        from brdffit.fit import albedo_names, fit_space, named_params, projection, start_grid
         from brdffit.models import get_model
         from brdffit.varpro import target
 
@@ -105,7 +105,7 @@ class ScipyFit:
         self.shape_names = shape_names
         self.lower = np.array([0.0] * (3 * k) + [p.lower for p in model.shape_params])
         self.upper = np.array([np.inf] * (3 * k) + [p.upper for p in model.shape_params])
-        grid = jnp.asarray(_grid(space, config.grid_points))
+        grid = jnp.asarray(start_grid(space, config))
         proj = projection(model)
 
         def start(data_c, data_f, mset_c, mset_f):

@@ -24,6 +24,7 @@ Method (DESIGN.md §7):
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import time
@@ -40,7 +41,7 @@ from brdffit import metrics
 from brdffit.errors import FitError
 from brdffit.measure import MeasurementSet, measurement_set
 from brdffit.models import LinearModel, Param, get_model
-from brdffit.varpro import COST_FLOOR, Projection, Target, target
+from brdffit.varpro import COST_FLOOR, Projection, Target, every_kth_bin, target
 
 # ----------------------------------------------------------------------------------------------------------
 # Parameter spaces
@@ -51,13 +52,17 @@ class FitSpace:
     """How the fitter sees a model: its box coordinates u ∈ [0, 1]^p and how to map them to shape params.
 
     `params` are the iterated params (usually the model's shape params); `to_shape(values)` maps a dict of
-    their values to the model's shape-param dict.
+    their values to the model's shape-param dict. `grid_points` and `n_starts` are the model's start
+    strategy (what `FitConfig` uses when it leaves them at None).
     """
 
     params: tuple[Param, ...]
     to_shape: Callable[[dict], dict]
     from_shape: Callable[[dict], dict]
     canonical: Callable[[dict], dict] = staticmethod(lambda p: p)  # one representative of equivalent params
+    grid_points: int = 48  # approximate number of grid points (spread over the shape dims)
+    n_starts: int = 3  # LM runs from the best grid points
+    grid_bins: int = 1  # the grid is scored on every grid_bins-th bin of the coarse set (1: all of them)
 
 
 def _identity_space(model: LinearModel) -> FitSpace:
@@ -96,7 +101,17 @@ def _two_lobe_space(model: LinearModel) -> FitSpace:
     return FitSpace(base.params, base.to_shape, base.from_shape, canonical)
 
 
-_SPACES = {"lafortune": _lafortune_space, "ggx2": _two_lobe_space}
+def _he_space(model: LinearModel) -> FitSpace:
+    """He's (σ0, τ, η) with a denser start: in the series regime (ĝ ≤ 18) its lobe is a narrow diffraction
+    peak whose position and width move with all three params, and the cost has many local minima. On the
+    recovery targets (tests/test_fit.py) a 6³ grid with 3 LM runs finds the global minimum for 4 of 5, a 9³
+    grid with 8 LM runs (from the grid's local minima first, `_start_order`) for all 5; the other models
+    need neither. The 729 points are scored on every 8th bin of the coarse set (its lobe costs ~30× a GGX
+    lobe per bin); the LM runs use the whole coarse set."""
+    return dataclasses.replace(_identity_space(model), grid_points=200, n_starts=8, grid_bins=8)
+
+
+_SPACES = {"lafortune": _lafortune_space, "ggx2": _two_lobe_space, "he": _he_space}
 
 
 def fit_space(model: LinearModel) -> FitSpace:
@@ -196,8 +211,8 @@ class FitConfig:
     """Knobs of the fitter; the defaults are the ones every table in reports/ uses."""
 
     coarse_stride: tuple[int, int, int] = (1, 3, 6)  # (θh, θd, φd) subsampling for the grid and first LM
-    grid_points: int = 48  # approximate number of grid starts per model (spread over the shape dims)
-    n_starts: int = 3  # LM runs from the best grid points
+    grid_points: int | None = None  # approximate number of grid starts; None: the model's (FitSpace, 48 for most)
+    n_starts: int | None = None  # LM runs from the best grid points; None: the model's (3 for most)
     max_steps: int = 200
     ftol: float = 1e-10  # stop when an accepted step lowers the cost ||r||² by less than ftol relative ...
     xtol: float = 1e-5  # ... and moves no box coordinate by more than xtol (see DampedGaussNewton)
@@ -247,6 +262,29 @@ def _grid(space: FitSpace, total: int) -> np.ndarray:
     per = max(3, int(round((total * 2 ** (d - 1)) ** (1.0 / d))))
     axes = [np.linspace(0.02, 0.98, per) for _ in range(d)]
     return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
+
+
+def _start_order(costs, d: int):
+    """Grid indices in the order LM starts are taken: the grid's local minima (no better neighbour along
+    any axis, i.e. one point per basin the grid resolves) by cost, then every other point by cost.
+
+    Taking the n best points outright tends to pick n neighbours in one basin; local minima first spreads
+    the starts over distinct basins (for He, whose cost has many, the difference between finding the global
+    minimum or not for some recovery targets)."""
+    per = round(costs.shape[0] ** (1.0 / d))
+    c = costs.reshape((per,) * d)
+    padded = jnp.pad(c, 1, constant_values=jnp.inf)
+    is_min = jnp.ones(c.shape, bool)
+    for ax in range(d):
+        for lo in (0, 2):
+            idx = tuple(slice(lo, lo + per) if a == ax else slice(1, 1 + per) for a in range(d))
+            is_min = is_min & (c <= padded[idx])
+    return jnp.lexsort((costs, ~is_min.ravel()))
+
+
+def start_grid(space: FitSpace, config: FitConfig) -> np.ndarray:
+    """The grid of starts the fitter scores: the config's `grid_points`, or the model's when it is None."""
+    return _grid(space, space.grid_points if config.grid_points is None else config.grid_points)
 
 
 def _quiet(**kwargs):
@@ -444,7 +482,8 @@ def _batch_fitter(model_name: str, config: FitConfig):
     """
     model = get_model(model_name)
     space = fit_space(model)
-    grid = _grid(space, config.grid_points)
+    grid = start_grid(space, config)
+    n_starts = space.n_starts if config.n_starts is None else config.n_starts
     d = grid.shape[1]
 
     def one(data_c, data_f, mset_c, mset_f):
@@ -454,9 +493,10 @@ def _batch_fitter(model_name: str, config: FitConfig):
             u, n, conv = jnp.zeros((0,)), jnp.asarray(0), jnp.asarray(True)
         else:
             g = jnp.asarray(grid)
-            costs = jax.lax.map(lambda u: proj.cost(u, tg_c), g)
+            tg_g = every_kth_bin(tg_c, space.grid_bins)
+            costs = jax.lax.map(lambda u: proj.cost(u, tg_g), g)
             costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
-            starts = g[jnp.argsort(costs)[: min(config.n_starts, g.shape[0])]]
+            starts = g[_start_order(costs, d)[: min(n_starts, g.shape[0])]]
             # lax.map, not vmap: a batched while_loop runs every start for the longest one's steps
             us, cs, steps, ok, ss = jax.lax.map(lambda u0: _solve(proj, u0, tg_c, config, config.coarse_ftol), starts)
             cs = jnp.where(jnp.isfinite(cs), cs, jnp.inf)

@@ -626,8 +626,13 @@ def _config_text(config) -> str:
     if config is None:
         return "–"
     return (f"coarse stride {tuple(config.coarse_stride)}, full stride {tuple(config.full_stride)}, "
-            f"polish {'on' if config.polish else 'off'}, {config.grid_points} grid starts, "
-            f"{config.n_starts} LM runs, max {config.max_steps} steps")
+            f"polish {'on' if config.polish else 'off'}, "
+            f"{_or_model(config.grid_points)} grid starts, {_or_model(config.n_starts)} LM runs, "
+            f"max {config.max_steps} steps")
+
+
+def _or_model(value) -> str:
+    return "the model's" if value is None else str(value)
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -78,16 +78,7 @@ def _draw(model_name, rng):
 HE_CFG = FitConfig(full_stride=(1, 2, 2), coarse_stride=(1, 4, 8))
 
 
-HE_KNOWN_FAILURE = pytest.mark.xfail(
-    reason="open (issue 4): in He's series regime the grid start + LM lands in a wrong local minimum "
-    "(e.g. error 27% of the data RMS); the narrow diffraction lobe needs a better start strategy",
-    strict=False,
-)
-
-
-@pytest.mark.parametrize(
-    "model_name", [pytest.param(m, marks=HE_KNOWN_FAILURE) if m == "he" else m for m in RNG_RANGES]
-)
+@pytest.mark.parametrize("model_name", list(RNG_RANGES))
 def test_recovers_known_params(model_name):
     """Noise-free data from the model itself, 5 random parameter sets, the full standard set: the fit gets
     back to error < 1e-6 of the data's RMS and shape params within 1e-3 relative."""
