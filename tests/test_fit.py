@@ -220,3 +220,17 @@ def test_batch_shards_across_devices():
     res = json.loads(out.stdout.strip().splitlines()[-1])
     assert res["devices"] == 2
     np.testing.assert_allclose(res["alpha"], [0.1, 0.2, 0.3], rtol=1e-6)
+
+
+def test_starts_take_one_point_per_grid_basin_first():
+    """The LM starts are the grid's local minima by cost, then the rest by cost: two basins on a 5×5 grid
+    give both minima before the best point's neighbours."""
+    from brdffit.fit import _start_order
+
+    x, y = np.meshgrid(np.arange(5), np.arange(5), indexing="ij")
+    costs = np.minimum((x - 1) ** 2 + (y - 1) ** 2, 0.5 + (x - 4) ** 2 + (y - 3) ** 2).astype(float).ravel()
+    order = np.asarray(_start_order(jnp.asarray(costs), 2))
+    assert list(order[:2]) == [1 * 5 + 1, 4 * 5 + 3]  # the global minimum, then the other basin's
+    assert sorted(order.tolist()) == list(range(25))
+    rest = costs[order[2:]]
+    assert np.all(np.diff(rest) >= 0)
