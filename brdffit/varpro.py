@@ -25,8 +25,9 @@ entries, E_i the ∂/∂u_i entries (E_i φ_k = ∂φ_k/∂u_i; φ_0 is constant
       ‖r‖² = Σ_c ρ_cᵀ M_c ρ_c,   (JᵀJ)_ij = Σ_c α_ciᵀ M_c α_cj,   (Jᵀr)_i = Σ_c α_ciᵀ M_c ρ_c.
 
 These are exactly the quantities the explicit 3N-long residual and its Jacobian give, at the cost of one pass
-over the bins per LM step (the lobe, its p forward-mode tangents and an m × m outer product per bin, in
-cache-sized blocks), instead of materialising and re-reading 3N-long residual and Jacobian columns.
+over the bins per LM step (the lobe, its p forward-mode tangents and the m(m+1)/2 weighted products per bin,
+fused by XLA into its reductions), instead of materialising and re-reading 3N-long residual and Jacobian
+columns.
 
 Compressed residual. For the solver (optimistix) the pass is wrapped as a (p + 1)-vector residual with the
 same Gauss–Newton model: with JᵀJ = RᵀR (R = Λ^½Vᵀ from the eigendecomposition),
