@@ -12,7 +12,7 @@ set, `measurement_set(1)`, ~910k bins; `--quick`: stride (1, 2, 2)) to the same 
   params in [lower, upper]), scipy's default tolerances, on the full set. Residuals are the ones brdffit
   projects: r = s·(f_p − f) with s = √(w cos²θi / 3W) / RMS(data) from brdffit's `varpro.target`, so
   ||r||² = E² / RMS(data)² (the DESIGN §5 residual, up to one constant per material); f_p is built from
-  brdffit's own `Projection.lobes`. The start is the one brdffit's grid picks: the best
+  brdffit's own `Projection.values`. The start is the one brdffit's grid picks: the best
   point of `start_grid(space, FitConfig())` by the projected cost on the coarse set, with the
   closed-form (NNLS) albedos at that point on the full set (brdffit's `named_params`). The residual and
   its Jacobian are jitted JAX functions (forward mode, `jax.jacfwd`), so scipy gets the same model code;
@@ -121,8 +121,7 @@ class ScipyFit:
             del mset  # the target carries the directions
             albedo = jnp.reshape(x[: 3 * k], (k, 3))  # (K, 3): kd, then one per lobe
             shape = {n: x[3 * k + i] for i, n in enumerate(shape_names)}
-            lobes = proj.lobes(shape, tg.wi, tg.wo)  # (L, N, 3)
-            f = albedo[0] / jnp.pi + jnp.einsum("lnc,lc->nc", lobes, albedo[1:])
+            f = proj.values(shape, albedo, tg.wi, tg.wo)
             return (jnp.sqrt(tg.s2)[:, None] * (f - tg.data.T)).ravel()
 
         del d

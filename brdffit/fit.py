@@ -456,8 +456,7 @@ def _fit_low_e2(proj: Projection, u, params, data, mset: MeasurementSet, config:
 
     def residual(z, _):
         shape, albedo = split(z)
-        lobes = proj.lobes(shape, mset.wi, mset.wo)  # (L, N, 3)
-        f = albedo[0] / jnp.pi + jnp.einsum("lnc,lc->nc", lobes, albedo[1:])
+        f = proj.values(shape, albedo, mset.wi, mset.wo)
         return (sq[:, None] * (jnp.log1p(jnp.maximum(f, 0.0) * mset.cos_i[:, None]) - target)).ravel()
 
     p = u.shape[0]

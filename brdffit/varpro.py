@@ -165,6 +165,12 @@ class Projection:
             lobes = lobes[None]
         return jnp.broadcast_to(lobes, (self.n_lobes, n, 3))
 
+    def values(self, shape, albedo, wi, wo):
+        """Model values f = kd/π + Σ_l a_l ⊙ lobe_l at wi, wo: (N, 3), with albedo (K, 3) (kd first). Unlike
+        the model's `eval` the diffuse term is not masked to the upper hemisphere: every measurement-set bin
+        is above it."""
+        return albedo[0] / jnp.pi + jnp.einsum("lnc,lc->nc", self.lobes(shape, wi, wo), albedo[1:])
+
     def _lobe_columns(self, shape, wi, wo):
         """The lobes as columns: (L, B) when the model's lobes are the same in every channel, else (L, 3, B)."""
         lob = self.lobes(shape, wi, wo)
@@ -246,10 +252,8 @@ class Projection:
         """The explicit relative residual s ⊙ (Φ(u) x(u) − d), (3N,) channel-major. For checks and for
         comparisons with solvers that need the long vector; the fitter itself uses `cost` and
         `compressed_residual`."""
-        x = self.albedos(u, tg)
-        lob = self.lobes(self.shape(u), tg.wi, tg.wo)  # (L, N, 3)
-        f = x[:, :1] / jnp.pi + jnp.einsum("lnc,cl->cn", lob, x[:, 1:])
-        return (jnp.sqrt(tg.s2) * (f - tg.data)).ravel()
+        f = self.values(self.shape(u), self.albedos(u, tg).T, tg.wi, tg.wo)  # (N, 3)
+        return (jnp.sqrt(tg.s2) * (f.T - tg.data)).ravel()
 
     def compressed_residual(self):
         """fn(u, tg) → r̃ (p + 1,) whose forward-mode Jacobian is J̃ = [R; 0] (see the module docstring):
