@@ -117,8 +117,7 @@ class ScipyFit:
             x0 = jnp.concatenate([p[n] for n in self.names] + [jnp.reshape(p[n], (1,)) for n in shape_names])
             return x0, tg_f, proj.cost(u0, tg_f)
 
-        def residual(x, tg, mset):
-            del mset  # the target carries the directions
+        def residual(x, tg):
             albedo = jnp.reshape(x[: 3 * k], (k, 3))  # (K, 3): kd, then one per lobe
             shape = {n: x[3 * k + i] for i, n in enumerate(shape_names)}
             f = proj.values(shape, albedo, tg.wi, tg.wo)
@@ -129,15 +128,15 @@ class ScipyFit:
         self.residual = jax.jit(residual)
         self.jacobian = jax.jit(jax.jacfwd(residual))
 
-    def fit(self, x0, args, mset, jac="jax", tr_solver="exact"):
+    def fit(self, x0, args, jac="jax", tr_solver="exact"):
         import jax.numpy as jnp
         from scipy.optimize import least_squares
 
         def fun(x):
-            return np.asarray(self.residual(jnp.asarray(x), args, mset))
+            return np.asarray(self.residual(jnp.asarray(x), args))
 
         def jacobian(x):
-            return np.asarray(self.jacobian(jnp.asarray(x), args, mset))
+            return np.asarray(self.jacobian(jnp.asarray(x), args))
 
         return least_squares(
             fun,
@@ -279,8 +278,8 @@ def main(argv=None) -> int:
             fit_sampled(materials[:1], data_c[:1], data_f[:1], model_name, config)
         with Clock() as cs:
             x0, fargs, _ = jax.block_until_ready(sp.start(data_c[0], data_f[0], mset_c, mset_f))
-            jax.block_until_ready(sp.residual(x0, fargs, mset_f))
-            jax.block_until_ready(sp.jacobian(x0, fargs, mset_f))
+            jax.block_until_ready(sp.residual(x0, fargs))
+            jax.block_until_ready(sp.jacobian(x0, fargs))
         print(
             f"[{model_name}] warm-up incl. compilation (excluded from the table): brdffit first "
             f"fit_sampled {cb.wall:.1f} s; scipy side start + residual + Jacobian {cs.wall:.1f} s  "
@@ -293,7 +292,7 @@ def main(argv=None) -> int:
             with Clock() as c0:
                 x0, fargs, cost0 = jax.block_until_ready(sp.start(data_c[i], data_f[i], mset_c, mset_f))
             with Clock() as c1:
-                sol = sp.fit(x0, fargs, mset_f, tr_solver=args.tr_solver)
+                sol = sp.fit(x0, fargs, tr_solver=args.tr_solver)
             named = sp.named(sol.x)
             with Clock() as ce:
                 e_s = sp.error(named, data_f[i], mset_f)
@@ -332,7 +331,7 @@ def main(argv=None) -> int:
                 print(f"      scipy:   {_fmt_params(named)}")
             if fd_name is not None and mat.name == fd_name:
                 with Clock() as cf:
-                    sol_fd = sp.fit(x0, fargs, mset_f, jac="2-point", tr_solver=args.tr_solver)
+                    sol_fd = sp.fit(x0, fargs, jac="2-point", tr_solver=args.tr_solver)
                 e_fd = sp.error(sp.named(sol_fd.x), data_f[i], mset_f)
                 fd_rows.append(
                     dict(
