@@ -52,13 +52,12 @@ class FitSpace:
     """How the fitter sees a model: its box coordinates u ∈ [0, 1]^p and how to map them to shape params.
 
     `params` are the iterated params (usually the model's shape params); `to_shape(values)` maps a dict of
-    their values to the model's shape-param dict. `grid_points` and `n_starts` are the model's start
-    strategy (what `FitConfig` uses when it leaves them at None).
+    their values to the model's shape-param dict. `grid_points`, `n_starts` and `grid_bins` are the
+    model's start strategy (`FitConfig` uses the first two when it leaves them at None).
     """
 
     params: tuple[Param, ...]
     to_shape: Callable[[dict], dict]
-    from_shape: Callable[[dict], dict]
     canonical: Callable[[dict], dict] = staticmethod(lambda p: p)  # one representative of equivalent params
     grid_points: int = 48  # approximate number of grid points (spread over the shape dims)
     n_starts: int = 3  # LM runs from the best grid points
@@ -69,7 +68,6 @@ def _identity_space(model: LinearModel) -> FitSpace:
     return FitSpace(
         tuple(model.shape_params),
         lambda v: dict(v),
-        lambda s: {p.name: s[p.name] for p in model.shape_params},
     )
 
 
@@ -83,10 +81,7 @@ def _lafortune_space(model: LinearModel) -> FitSpace:
     def to_shape(v):
         return {"cxy": jnp.cos(v["psi"]), "cz": jnp.sin(v["psi"]), "n": v["n"]}
 
-    def from_shape(s):
-        return {"psi": jnp.arctan2(s["cz"], s["cxy"]) % (2 * jnp.pi), "n": s["n"]}
-
-    return FitSpace((psi, n), to_shape, from_shape)
+    return FitSpace((psi, n), to_shape)
 
 
 def _two_lobe_space(model: LinearModel) -> FitSpace:
@@ -98,7 +93,7 @@ def _two_lobe_space(model: LinearModel) -> FitSpace:
             return p
         return {**p, "alpha": p["alpha2"], "alpha2": p["alpha"], "ks": p["ks2"], "ks2": p["ks"]}
 
-    return FitSpace(base.params, base.to_shape, base.from_shape, canonical)
+    return FitSpace(base.params, base.to_shape, canonical)
 
 
 def _he_space(model: LinearModel) -> FitSpace:
@@ -122,13 +117,6 @@ def _is_log(p: Param) -> bool:
     return p.lower > 0 and p.upper / p.lower > 50.0
 
 
-def _unit(p: Param, x):
-    """Position of x in [lo, hi] as u ∈ [0, 1] (in log space for wide positive ranges)."""
-    if _is_log(p):
-        return (jnp.log(x) - math.log(p.lower)) / (math.log(p.upper) - math.log(p.lower))
-    return (x - p.lower) / (p.upper - p.lower)
-
-
 def _to_param(p: Param, u):
     """The param at box coordinate u ∈ [0, 1]: lo + (hi − lo) u, or log-linear for wide positive ranges.
 
@@ -139,10 +127,6 @@ def _to_param(p: Param, u):
     if _is_log(p):
         return jnp.exp(math.log(p.lower) + (math.log(p.upper) - math.log(p.lower)) * u)
     return p.lower + (p.upper - p.lower) * u
-
-
-def _from_param(p: Param, x):
-    return jnp.clip(_unit(p, x), 0.0, 1.0)
 
 
 # ----------------------------------------------------------------------------------------------------------
