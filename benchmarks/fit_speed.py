@@ -91,8 +91,8 @@ class ScipyFit:
         import jax.numpy as jnp
 
         from brdffit.fit import albedo_names, fit_space, named_params, projection, start_grid
+        from brdffit.fit.varpro import target
         from brdffit.models import get_model
-        from brdffit.varpro import target
 
         self.model = model = get_model(model_name)
         space = fit_space(model)

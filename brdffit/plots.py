@@ -23,8 +23,9 @@ from matplotlib import colors as mcolors  # noqa: E402
 from matplotlib import patheffects  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from brdffit import fresnel, spectral  # noqa: E402
+from brdffit import spectral  # noqa: E402
 from brdffit.errors import BrdffitError  # noqa: E402
+from brdffit.terms import fresnel  # noqa: E402
 
 DPI = 130
 LUMINANCE = np.array([0.2126, 0.7152, 0.0722])  # IEC 61966-2-1 sRGB: Y of linear R, G, B
@@ -78,7 +79,7 @@ def fresnel_curves(name: str, theta_deg):
     """(exact, schlick) luminance Y of the Fresnel reflectance of `name` at incidence angles `theta_deg`.
 
     exact: `spectral.fresnel_rgb` (spectral n,k, exact Fresnel, D65 / CIE 1931 → linear sRGB);
-    schlick: Schlick 1994 per channel from the sRGB F0 (`brdffit.fresnel.schlick`).
+    schlick: Schlick 1994 per channel from the sRGB F0 (`brdffit.terms.fresnel.schlick`).
     """
     c = np.cos(np.radians(np.asarray(theta_deg, dtype=np.float64)))
     exact = luminance(spectral.fresnel_rgb(name, c))
@@ -209,7 +210,7 @@ def _swatch_row(ax, names, per_row: int = 6):
 
 
 def phong_exponent(alpha):
-    """Phong exponent matched to a Beckmann roughness: n = 2/α² − 2, the inverse of `brdffit.ndf.phong_alpha`
+    """Phong exponent matched to a Beckmann roughness: n = 2/α² − 2, the inverse of `brdffit.terms.ndf.phong_alpha`
     (Walter et al. 2007, §5.2)."""
     return 2.0 / np.asarray(alpha, dtype=np.float64) ** 2 - 2.0
 
@@ -218,7 +219,7 @@ def matched_ndfs(alpha: float, gtr_gamma: Sequence[float] = (1.0, 3.0)):
     """[(label, key, D(cos_h), Λ(cos_t))] at one matched roughness α: Phong with n = 2/α² − 2 (only for
     α < 1, where n > 0), Beckmann α, GGX α (Walter et al. 2007 use the same α for both), GTR α with each γ
     (Burley 2012; γ = 2 would be GGX)."""
-    from brdffit import ndf
+    from brdffit.terms import ndf
 
     a = float(alpha)
     out = []
@@ -250,15 +251,15 @@ def _ndf_colour(key: str, gtr_index: int):
 
 
 def plot_ndf(roughness: Sequence[float] | float = (0.2, 0.5), gtr_gamma: Sequence[float] = (1.0, 3.0)) -> Figure:
-    """Microfacet distributions at matched roughness (`matched_ndfs`), from `brdffit.ndf` and
-    `brdffit.shadowing`.
+    """Microfacet distributions at matched roughness (`matched_ndfs`), from `brdffit.terms.ndf` and
+    `brdffit.terms.shadowing`.
 
     (a) D(θh) in 1/sr, log scale; (b) Smith masking G1(θ) = 1/(1 + Λ(θ)); (c) masking-shadowing G2 for
     wi = wo at angle θ (the configuration where they differ most), height-correlated 1/(1 + Λi + Λo) (solid)
     vs separable G1(wi) G1(wo) (dotted), at the first roughness; (d) the lobes D(θh)/D(0) in polar form.
     Colour: distribution; line style: roughness.
     """
-    from brdffit import shadowing
+    from brdffit.terms import shadowing
 
     rough = [float(roughness)] if np.ndim(roughness) == 0 else [float(r) for r in roughness]
     if not rough or any(not 0.0 < r <= 1.5 for r in rough):

@@ -8,7 +8,7 @@ Pipeline
    interpolated linearly in λ (the upstream convention); formula pages (Sellmeier etc.) are evaluated with the
    formulas of the database's "Dispersion formulas" document. Outside a page's range the end value is held.
 2. ``spectral_fresnel(name, cosθ)``: the exact unpolarised Fresnel reflectance R(λ, θ) per wavelength,
-   `brdffit.fresnel.conductor` (n + ik) for metals, `brdffit.fresnel.dielectric` (real n) for dielectrics.
+   `brdffit.terms.fresnel.conductor` (n + ik) for metals, `brdffit.terms.fresnel.dielectric` (real n) for dielectrics.
 3. R(λ) → CIE XYZ under illuminant D65 with the CIE 1931 2° standard observer (CIE 15:2004 §7.1):
    X = Σ R(λ) S(λ) x̄(λ) Δλ / Σ S(λ) ȳ(λ) Δλ (Y, Z likewise), 380–780 nm at Δλ = 5 nm (the interval at which
    D65 is tabulated), normalised so that a perfect reflector (R = 1) has Y = 1.
@@ -55,8 +55,8 @@ from functools import lru_cache
 import jax
 import numpy as np
 
-from brdffit import fresnel
 from brdffit.errors import BrdffitError
+from brdffit.terms import fresnel
 
 #: Wavelength grid of the colour integration, nm (CIE 15:2004 §7.1: 380–780 nm at 5 nm).
 WAVELENGTHS_NM = np.arange(380.0, 780.0 + 1e-9, 5.0)

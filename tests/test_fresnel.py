@@ -5,7 +5,7 @@ import jax.numpy as jnp
 import numpy as np
 
 import brdffit  # noqa: F401
-from brdffit import fresnel
+from brdffit.terms import fresnel
 
 THETA = np.linspace(0.0, np.pi / 2, 2001)
 COS = np.cos(THETA)

@@ -23,8 +23,8 @@ import brdffit  # noqa: E402,F401
 import brdffit.models.classic  # noqa: E402,F401
 import brdffit.models.disney as disney  # noqa: E402
 import brdffit.models.microfacet as mf  # noqa: E402
-from brdffit import fresnel  # noqa: E402
 from brdffit.models.base import REGISTRY  # noqa: E402
+from brdffit.terms import fresnel  # noqa: E402
 
 N_PAIRS = 1000
 
@@ -120,7 +120,7 @@ def _g2_ratio(dist, wi, wo, alpha):
     """Mitsuba's G2 over ours (1 for GGX, whose G1 Mitsuba evaluates exactly)."""
     if dist == "ggx":
         return np.ones((len(wi), 1))
-    from brdffit.ndf import lambda_beckmann
+    from brdffit.terms.ndf import lambda_beckmann
 
     ours = 1 / (1 + np.asarray(lambda_beckmann(wi[:, 2], alpha))) / (1 + np.asarray(lambda_beckmann(wo[:, 2], alpha)))
     return (_beckmann_g1_walter(wi, alpha) * _beckmann_g1_walter(wo, alpha) / ours)[:, None]

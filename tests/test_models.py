@@ -421,7 +421,7 @@ def test_microfacet_matches_fitted_lobes_and_special_cases():
     # implicit G: D F / 4
     im = get("microfacet:ggx:implicit:none")
     h = (wi + wo) / jnp.linalg.norm(wi + wo, axis=-1, keepdims=True)
-    from brdffit.ndf import d_ggx
+    from brdffit.terms.ndf import d_ggx
 
     ok = (wi[:, 2] > 0) & (wo[:, 2] > 0)
     np.testing.assert_allclose(

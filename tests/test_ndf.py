@@ -7,7 +7,7 @@ import pytest
 from scipy import integrate
 
 import brdffit  # noqa: F401  (enables float64)
-from brdffit import ndf, shadowing
+from brdffit.terms import ndf, shadowing
 
 ALPHAS = (0.05, 0.2, 0.6)
 GAMMAS = (1.0, 1.5, 2.0, 3.0)

@@ -1,4 +1,4 @@
-"""Figures (brdffit.plots) and `brdffit plot` (brdffit.plot_command): the plotted numbers are the model's.
+"""Figures (brdffit.plots) and `brdffit plot` (brdffit.cli.plot): the plotted numbers are the model's.
 
 Every test reads the data back from the artists (Line2D.get_xydata, AxesImage.get_array) and compares it with
 an independent evaluation, then checks the PNG's pixel size (dpi ≥ 120).
@@ -12,12 +12,14 @@ import matplotlib.image as mpimg
 import numpy as np
 import pytest
 
-from brdffit import fresnel, ndf, plot_command, plots, shadowing, spectral
+from brdffit import plots, spectral
+from brdffit.cli import plot as plot_command
 from brdffit.data.sources import Material
 from brdffit.errors import BrdffitError
 from brdffit.geometry import half_diff_to_io, half_vector
 from brdffit.models import REGISTRY
 from brdffit.models.base import Param, linear_model
+from brdffit.terms import fresnel, ndf, shadowing
 
 pytestmark = pytest.mark.filterwarnings("ignore:Aligning")
 

@@ -54,7 +54,7 @@ def test_glass_sphere_conserves_energy_on_a_test_ray(b):
 
 def test_glass_reflection_and_refraction_are_split_by_fresnel():
     # a coloured environment: above (+y) red, below blue; the ray refracts through a sphere and leaves downward
-    from brdffit import fresnel
+    from brdffit.terms import fresnel
 
     env = Environment((1.0, 0.0, 0.0), (0.5, 0.0, 0.5), (0.0, 0.0, 1.0), (), "split")
     scene = Scene([Sphere((0.0, 0.0, 0.0), 1.0, glass(1.5))], [], env)

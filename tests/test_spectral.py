@@ -4,8 +4,9 @@ import colour
 import numpy as np
 import pytest
 
-from brdffit import fresnel, spectral
+from brdffit import spectral
 from brdffit.errors import BrdffitError
+from brdffit.terms import fresnel
 
 HOFFMAN = spectral.PUBLISHED_F0
 pytestmark = pytest.mark.filterwarnings("ignore:Aligning")

@@ -1,4 +1,4 @@
-"""Variable projection from moments (brdffit.varpro) against the explicit long residual it replaces."""
+"""Variable projection from moments (brdffit.fit.varpro) against the explicit long residual it replaces."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ import scipy.optimize
 from brdffit import metrics
 from brdffit.data.synthetic import evaluator
 from brdffit.fit import named_params, projection
+from brdffit.fit.varpro import target
 from brdffit.measure import measurement_set
 from brdffit.models import REGISTRY, LinearModel, get_model
-from brdffit.varpro import target
 
 SET = measurement_set((2, 6, 12))  # 12k bins: small enough for dense checks
 

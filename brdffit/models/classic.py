@@ -19,10 +19,10 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from brdffit import fresnel
 from brdffit.geometry import dot, half_vector
 from brdffit.models.base import Param, linear_model, register
-from brdffit.ndf import exp_neg_ratio, safe_pow
+from brdffit.terms import fresnel
+from brdffit.terms.ndf import exp_neg_ratio, safe_pow
 
 INV_2PI = 1.0 / (2.0 * jnp.pi)
 

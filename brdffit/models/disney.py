@@ -31,9 +31,9 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from brdffit import ndf as nd
 from brdffit.geometry import dot, half_vector
 from brdffit.models.base import Model, Param, register
+from brdffit.terms import ndf as nd
 
 
 def _mix(a, b, t):

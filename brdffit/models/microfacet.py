@@ -17,11 +17,11 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from brdffit import fresnel as fr
-from brdffit import ndf as nd
-from brdffit import shadowing as sh
 from brdffit.geometry import dot, half_vector
 from brdffit.models.base import KS, REGISTRY, Model, Param, UnknownModelError, linear_model, register
+from brdffit.terms import fresnel as fr
+from brdffit.terms import ndf as nd
+from brdffit.terms import shadowing as sh
 
 
 def _rgb(x):
@@ -161,11 +161,11 @@ def make_microfacet(ndf="ggx", shadowing="smith-correlated", fresnel="schlick", 
     """A microfacet BRDF f = ks · D(h) G(wi, wo) F(h·wi) / (4 cos θi cos θo) (Walter et al. 2007, Eq. 20),
     no diffuse term, zero below the horizon.
 
-    ndf ∈ {phong, beckmann, ggx, gtr} (`brdffit.ndf`; params `n` | `alpha` | `alpha`, `gamma`);
+    ndf ∈ {phong, beckmann, ggx, gtr} (`brdffit.terms.ndf`; params `n` | `alpha` | `alpha`, `gamma`);
     shadowing ∈ {implicit (cos θi cos θo), cook-torrance (V-groove), kelemen, smith-separable
-    (G1(wi) G1(wo)), smith-correlated (1/(1 + Λi + Λo))} (`brdffit.shadowing`);
+    (G1(wi) G1(wo)), smith-correlated (1/(1 + Λi + Λo))} (`brdffit.terms.shadowing`);
     fresnel ∈ {none (1), schlick (RGB `f0`), dielectric (scalar `eta`, exact), conductor (RGB `eta`, `k`)}
-    (`brdffit.fresnel`), evaluated at h·wi. Plus an RGB `ks` scale.
+    (`brdffit.terms.fresnel`), evaluated at h·wi. Plus an RGB `ks` scale.
 
     energy_conserving (albedo ≤ 1 for ks ≤ 1 with F = 1) is set for the Smith shadowing forms with the
     Beckmann, GGX and GTR distributions, whose Λ is exact (numerical for GTR): then G2 ≤ G1(wi) and

@@ -39,13 +39,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from brdffit import fresnel
 from brdffit.render import sampling as smp
 from brdffit.render import vec
 from brdffit.render.camera import coords_of
 from brdffit.render.intersect import closest_hit, hit_distance, offset_v
 from brdffit.render.scene import RenderError, Scene
 from brdffit.render.vec import V
+from brdffit.terms import fresnel
 
 F32 = jnp.float32
 

@@ -3,7 +3,7 @@
 Every D is a function of cos θh = n·m (shape (...)) and a roughness, normalised so that the projected area
 of the microfacets is one, ∫ D(m) (n·m) dω_m = 1 (Walter et al. 2007, Eq. 4), and is 0 for cos θh ≤ 0.
 Every Λ is a function of cos θ of a direction ω (masking/shadowing direction) and the same roughness;
-G1(ω) = 1/(1 + Λ(ω)) (Smith 1967; see `brdffit.shadowing`). Λ is 0 at normal incidence and +inf at the
+G1(ω) = 1/(1 + Λ(ω)) (Smith 1967; see `brdffit.terms.shadowing`). Λ is 0 at normal incidence and +inf at the
 horizon (cos θ = 0).
 
 All functions broadcast their arguments and are safe under jax.jvp / jax.grad with respect to the roughness

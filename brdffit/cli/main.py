@@ -18,11 +18,11 @@ from brdffit.errors import BrdffitError
 
 # verb -> module with add_arguments(parser) and run(args) -> int (imported only when the verb is used)
 VERBS = {
-    "fit": ("brdffit.batch_command", "fit models to materials, one results.jsonl line per (material, model)"),
-    "report": ("brdffit.report", "Ngan-style error tables and figures"),
-    "plot": ("brdffit.plot_command", "Fresnel, NDF, lobe and slice plots"),
-    "render": ("brdffit.render.command", "render spheres of fitted models beside the measured reference"),
-    "models": ("brdffit.models.command", "list the models and their parameters"),
+    "fit": ("brdffit.cli.fit", "fit models to materials, one results.jsonl line per (material, model)"),
+    "report": ("brdffit.report.build", "Ngan-style error tables and figures"),
+    "plot": ("brdffit.cli.plot", "Fresnel, NDF, lobe and slice plots"),
+    "render": ("brdffit.cli.render", "render spheres of fitted models beside the measured reference"),
+    "models": ("brdffit.cli.models", "list the models and their parameters"),
 }
 
 

@@ -1,6 +1,6 @@
 """Shadowing-masking terms G.
 
-Smith forms take Λ values (from `brdffit.ndf`); the others take the directions wi, wo (..., 3) and, where
+Smith forms take Λ values (from `brdffit.terms.ndf`); the others take the directions wi, wo (..., 3) and, where
 needed, the half vector h (..., 3), all in the local frame (normal +z). Every function returns shape (...).
 
 Ordering (Heitz 2014, §6): for Λ ≥ 0, G1(wi) G1(wo) ≤ 1/(1 + Λi + Λo) ≤ min(G1(wi), G1(wo)) — the

@@ -5,7 +5,7 @@ Method (DESIGN.md §7):
 * Objective. The Ngan error (DESIGN §5) is E² = Σ_b Σ_c r_bc² with residuals
   r_bc = √(w_b / 3W) · cosθi_b · (f_p,c(b) − f_c(b)), W = Σ_b w_b over valid bins. Invalid data bins
   (negative / non-finite) get zero weight.
-* Variable projection (Golub & Pereyra 1973, 2003; `brdffit.varpro`). For fixed shape params the model is
+* Variable projection (Golub & Pereyra 1973, 2003; `brdffit.fit.varpro`). For fixed shape params the model is
   linear in the albedos (kd, ks_1, ...). They are solved in closed form per channel with non-negativity (an
   exact small NNLS) and only the 1–3 shape params are iterated on. Everything LM needs — ‖r‖², JᵀJ and Jᵀr of
   the projected residual with its full Golub–Pereyra Jacobian — is a quadratic form in a few weighted
@@ -39,9 +39,9 @@ import optimistix as optx
 
 from brdffit import metrics
 from brdffit.errors import FitError
+from brdffit.fit.varpro import COST_FLOOR, Projection, Target, every_kth_bin, target
 from brdffit.measure import MeasurementSet, measurement_set
 from brdffit.models import LinearModel, Param, get_model
-from brdffit.varpro import COST_FLOOR, Projection, Target, every_kth_bin, target
 
 # ----------------------------------------------------------------------------------------------------------
 # Parameter spaces
@@ -139,7 +139,7 @@ def space_shape(space: FitSpace, u) -> dict:
 
 
 def projection(model: LinearModel) -> Projection:
-    """`model`'s variable projection (brdffit.varpro) in the box coordinates of its `FitSpace`."""
+    """`model`'s variable projection (brdffit.fit.varpro) in the box coordinates of its `FitSpace`."""
     space = fit_space(model)
     return Projection(model, functools.partial(space_shape, space), len(space.params))
 
@@ -362,8 +362,8 @@ class _TrustRegion(optx.ClassicalTrustRegion):
 class DampedGaussNewton(optx.AbstractGaussNewton):
     """Levenberg–Marquardt (Levenberg 1944; Marquardt 1963) on the box of the bounds, from optimistix parts:
     the projected active-set damped step of `BoxDescent` with optimistix's classical trust-region update of
-    λ = 1/step_size (Gould et al. 2005 constants). Residuals are relative (`brdffit.varpro.target`), so the tolerances
-    and λ are scale-free.
+    λ = 1/step_size (Gould et al. 2005 constants). Residuals are relative (`brdffit.fit.varpro.target`), so the
+    tolerances and λ are scale-free.
 
     Termination (replacing optimistix's Cauchy rule, which asks every one of the ~3M residual components to
     change by less than atol + rtol·|r_i| and so keeps a large-residual fit crawling for tens of linearly
@@ -384,7 +384,7 @@ class DampedGaussNewton(optx.AbstractGaussNewton):
         accepted = new_state.num_accepted_steps > state.num_accepted_steps
         cost_old = jnp.sum(state.f_info.residual**2)
         cost_new = jnp.sum(new_state.f_info.residual**2)
-        # at a zero-residual optimum the cost (formed from moments, brdffit.varpro) bottoms out at rounding noise
+        # at a zero-residual optimum the cost (formed from moments, brdffit.fit.varpro) bottoms out at rounding noise
         small_f = (cost_old - cost_new <= self.rtol * cost_new) | (cost_new <= COST_FLOOR)
         small_y = jnp.max(jnp.abs(y_new - y), initial=0.0) <= self.atol
         terminate = accepted & ~state.first_step & small_f & small_y
@@ -406,7 +406,7 @@ def _solver(config: FitConfig, lower=0.0, upper=1.0, ftol=None, s_init=None):
 
 
 def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_init=None):
-    """LM from u0 on the compressed residual (brdffit.varpro); returns (u, cost ||r||², steps, converged, S)
+    """LM from u0 on the compressed residual (brdffit.fit.varpro); returns (u, cost ||r||², steps, converged, S)
     with S the final secant term of BoxDescent."""
     sol = optx.least_squares(
         proj.compressed_residual(),

@@ -28,6 +28,7 @@ import csv
 import datetime
 import functools
 import html
+import importlib.resources
 import math
 import os
 import platform
@@ -46,7 +47,6 @@ CLASSES = ("diffuse", "plastic", "metal", "fabric", "paint", "other")
 FIGURE_CLASSES = ("diffuse", "plastic", "metal", "fabric", "paint")
 HALF_MIRROR = (("blinn-phong", "phong"), ("ward", "lafortune"), ("cook-torrance", "lafortune"))
 TWO_LOBE = {"ggx2"}
-MERL_CLASSES_CSV = Path(__file__).resolve().parents[1] / "data" / "merl_classes.csv"
 DEFAULT_OUT = "reports/synthetic"
 RENDER_SIZE, RENDER_SPP = 96, 16
 QUICK_RENDER_SIZE, QUICK_RENDER_SPP = 64, 8
@@ -94,11 +94,13 @@ def quick_config():
 
 @functools.cache
 def merl_classes(path: str | None = None) -> dict[str, str]:
-    """MERL material name -> class (diffuse | plastic | metal | fabric | paint | other), `data/merl_classes.csv`."""
-    p = Path(path) if path else MERL_CLASSES_CSV
+    """MERL material name -> class (diffuse | plastic | metal | fabric | paint | other): the table shipped in the
+    package (`brdffit/data/merl_classes.csv`, read through importlib.resources so an installed wheel has it),
+    or the CSV at `path`."""
+    p = Path(path) if path else importlib.resources.files("brdffit.data") / "merl_classes.csv"
     if not p.is_file():
-        return {}
-    with open(p, newline="", encoding="utf-8") as fh:
+        raise BrdffitError(f"{p}: no such material-class table (expected a CSV with columns material,class)")
+    with p.open(newline="", encoding="utf-8") as fh:
         return {row["material"]: row["class"] for row in csv.DictReader(fh)}
 
 
@@ -698,7 +700,7 @@ def build_report(
     chosen = _choose(table, show)
 
     # ---- figures
-    from brdffit import report_figures as rf
+    from brdffit.report import figures as rf
 
     t0 = time.perf_counter()
     figdir.mkdir(parents=True, exist_ok=True)

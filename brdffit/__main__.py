@@ -1,0 +1,5 @@
+import sys
+
+from brdffit.cli.main import main
+
+sys.exit(main())
