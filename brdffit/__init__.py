@@ -1,12 +1,23 @@
 """brdffit: fit and compare analytic BRDF models against measured reflectance, in JAX.
 
-Conventions (DESIGN.md §3): local shading frame with normal +z; `wi` points toward the light, `wo` toward
+Conventions (docs/conventions.md): local shading frame with normal +z; `wi` points toward the light, `wo` toward
 the viewer, both away from the surface; a BRDF returns f(wi, wo) in 1/sr, linear RGB, shape (..., 3), without
-the cos θi factor, and 0 when either direction is below the horizon. Fitting and metrics run in float64.
+the cos θi factor, and 0 when either direction is below the horizon.
+
+Importing brdffit changes no global state: fitting and metrics run in float64, which their entry points (and
+the command line) switch on with `enable_x64()` (brdffit.precision).
+
+The public API:
+
+- `brdffit.models`: `get_model(name)`, `REGISTRY`, `Param`, `linear_model`, `register` (docs/models.md);
+- `brdffit.data.load_materials(spec)`: MERL .binary, NBRDF .h5, directories, `synthetic:NAME` (docs/formats.md);
+- `brdffit.fit`: `fit_material(material, model)`, `fit_materials`, `FitConfig` (docs/fitting.md);
+- `brdffit.metrics.ngan_error`, `brdffit.measure.measurement_set` (docs/metric.md);
+- `brdffit.report.build_report`, `brdffit.render`, `brdffit.plots`.
 """
 
-import jax
-
-jax.config.update("jax_enable_x64", True)
+from brdffit.precision import enable_x64, x64_enabled
 
 __version__ = "0.1.0"
+
+__all__ = ["__version__", "enable_x64", "x64_enabled"]

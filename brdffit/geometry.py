@@ -7,8 +7,9 @@ Directions point away from the surface (DESIGN.md §3); the local frame has its 
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
-Z = jnp.array([0.0, 0.0, 1.0])
+Z = np.array([0.0, 0.0, 1.0])  # numpy: takes the float width of the trace it enters
 
 
 def dot(a, b):

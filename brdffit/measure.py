@@ -22,6 +22,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from brdffit.data.merl import N_PD, N_TD, N_TH, bin_centre_angles, flat_index, half_diff_to_io_np
+from brdffit.precision import x64_enabled
 
 Array = jax.Array
 
@@ -78,7 +79,8 @@ def _in_cut(theta_h, theta_d, phi_d, cos_max):
 
 
 @functools.lru_cache(maxsize=16)
-def _build(strides: tuple[int, int, int], max_theta_deg: float) -> MeasurementSet:
+def _build(strides: tuple[int, int, int], max_theta_deg: float, x64: bool) -> MeasurementSet:
+    del x64  # a cache key only: the arrays take JAX's float width at the time they are built
     theta_h, theta_d, phi_d = bin_centre_angles()
     w_h, w_d, w_p = axis_weights()
     c = np.cos(np.deg2rad(max_theta_deg))
@@ -113,7 +115,7 @@ def _build(strides: tuple[int, int, int], max_theta_deg: float) -> MeasurementSe
 def measurement_set(stride=1, max_theta_deg: float = 80.0) -> MeasurementSet:
     """The MERL bin centres with θi, θo < max_theta_deg (DESIGN.md §5); `stride` an int or (s_h, s_d, s_phi)
     takes one bin per group of s bins along each axis (quick subsets). Cached per arguments."""
-    return _build(_strides(stride), float(max_theta_deg))
+    return _build(_strides(stride), float(max_theta_deg), x64_enabled())
 
 
 def standard_set() -> MeasurementSet:

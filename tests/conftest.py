@@ -9,7 +9,9 @@ from pathlib import Path
 
 import pytest
 
-import brdffit  # noqa: F401  (enables float64 before any test touches JAX)
+import brdffit
+
+brdffit.enable_x64()  # the numerics under test run in float64 (brdffit.precision)
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 SHARED_DATA = SHARED / "data"

@@ -225,7 +225,7 @@ def test_batch_shards_across_devices():
 def test_starts_take_one_point_per_grid_basin_first():
     """The LM starts are the grid's local minima by cost, then the rest by cost: two basins on a 5×5 grid
     give both minima before the best point's neighbours."""
-    from brdffit.fit.engine import _start_order
+    from brdffit.fit.space import start_order as _start_order
 
     x, y = np.meshgrid(np.arange(5), np.arange(5), indexing="ij")
     costs = np.minimum((x - 1) ** 2 + (y - 1) ** 2, 0.5 + (x - 4) ** 2 + (y - 3) ** 2).astype(float).ravel()

@@ -13,7 +13,7 @@ import pytest
 
 import brdffit  # noqa: F401  (enables float64)
 import brdffit.models.he as he
-from brdffit.models.base import get_model
+from brdffit.models import get_model
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 HE_FITS = SHARED / "data" / "published_fits" / "ngan_he.fit"

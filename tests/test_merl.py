@@ -27,7 +27,7 @@ from brdffit.errors import DataError
 from brdffit.geometry import half_diff_to_io
 from brdffit.measure import measurement_set
 from brdffit.metrics import ngan_error
-from brdffit.models.base import KD, Model, Param
+from brdffit.models import KD, Model, Param
 
 
 def known_values():

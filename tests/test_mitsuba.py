@@ -23,7 +23,7 @@ import brdffit  # noqa: E402,F401
 import brdffit.models.classic  # noqa: E402,F401
 import brdffit.models.disney as disney  # noqa: E402
 import brdffit.models.microfacet as mf  # noqa: E402
-from brdffit.models.base import REGISTRY  # noqa: E402
+from brdffit.models import REGISTRY  # noqa: E402
 from brdffit.terms import fresnel  # noqa: E402
 
 N_PAIRS = 1000

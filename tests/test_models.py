@@ -13,7 +13,7 @@ import brdffit.models.classic  # noqa: F401  (registers)
 import brdffit.models.disney as disney
 import brdffit.models.microfacet as mf
 import brdffit.models.oren_nayar  # noqa: F401
-from brdffit.models.base import REGISTRY, LinearModel, UnknownModelError
+from brdffit.models import REGISTRY, LinearModel, UnknownModelError
 
 CLASSIC = ("lambert", "ward", "ward-duer", "blinn-phong", "phong", "lafortune", "ashikhmin-shirley")
 MICRO = ("cook-torrance", "ggx", "beckmann")

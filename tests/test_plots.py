@@ -17,8 +17,7 @@ from brdffit.cli import plot as plot_command
 from brdffit.data.sources import Material
 from brdffit.errors import BrdffitError
 from brdffit.geometry import half_diff_to_io, half_vector
-from brdffit.models import REGISTRY
-from brdffit.models.base import Param, linear_model
+from brdffit.models import REGISTRY, Param, linear_model
 from brdffit.terms import fresnel, ndf, shadowing
 
 pytestmark = pytest.mark.filterwarnings("ignore:Aligning")

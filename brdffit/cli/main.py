@@ -15,6 +15,7 @@ import importlib
 import sys
 
 from brdffit.errors import BrdffitError
+from brdffit.precision import enable_x64
 
 # verb -> module with add_arguments(parser) and run(args) -> int (imported only when the verb is used)
 VERBS = {
@@ -54,6 +55,7 @@ def build_parser(verb: str | None = None) -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     verb = next((a for a in argv if not a.startswith("-")), None)
+    enable_x64()  # fitting, metrics and reports run in float64 (brdffit.precision)
     try:
         args = build_parser(verb).parse_args(argv)
         return int(args._run(args) or 0)

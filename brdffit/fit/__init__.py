@@ -13,9 +13,9 @@ from brdffit.fit.engine import (  # noqa: F401
     fit_material,
     fit_materials,
     fit_sampled,
-    fit_space,
     named_params,
     projection,
     sample_materials,
     start_grid,
 )
+from brdffit.fit.space import fit_space  # noqa: F401

@@ -1,8 +1,9 @@
 """Variable projection of a `kd/π + Σ ks_l·lobe_l` model, computed from fused weighted moments.
 
-The Ngan objective (DESIGN.md §5) of a linear-in-albedo model is E² = Σ_b q_b Σ_c (f_p,c(b) − f_c(b))² with
-q_b = w_b cos²θi_b / (3W). For fixed shape params u the albedos x_c (per channel c, K = 1 + L of them: kd
-and one scale per lobe) are the non-negative least-squares solution, and only u is iterated on: variable
+The Ngan objective (docs/metric.md) of a linear-in-albedo model is E² = Σ_b q_b Σ_c (f_p,c(b) − f_c(b))² with
+q_b = w_b cos²θi_b / (3W). For fixed shape params u the albedos x_c (per channel c, K = L + 1 of them: kd
+and one scale per lobe; K = L for a model without the diffuse term) are the non-negative least-squares
+solution, and only u is iterated on: variable
 projection (Golub & Pereyra 1973, "The differentiation of pseudo-inverses and nonlinear least squares
 problems whose variables separate", SIAM J. Numer. Anal. 10(2); review: Golub & Pereyra 2003, Inverse
 Problems 19, R1). Everything the Levenberg–Marquardt solver needs from the projected residual
@@ -142,16 +143,17 @@ class Projection:
         self.shape = shape
         self.p = p
         self.n_lobes = len(model.lobe_albedos) if model.has_lobe else 0
-        k, n_l = 1 + self.n_lobes, self.n_lobes
+        self.n_diffuse = 1 if model.diffuse else 0
+        k, n_l = self.n_diffuse + self.n_lobes, self.n_lobes
         self.k = k
         self.m = k + n_l * p + 1
-        # selection matrices of the column layout [φ_0, φ_1..φ_L, ∂φ_l/∂u_i (l-major), d]
+        # selection matrices of the column layout [φ_0 (if diffuse), φ_1..φ_L, ∂φ_l/∂u_i (l-major), d]
         e_b = np.zeros((self.m, k))
         e_b[np.arange(k), np.arange(k)] = 1.0
         e_i = np.zeros((p, self.m, k))
         for i in range(p):
             for l in range(n_l):
-                e_i[i, k + l * p + i, 1 + l] = 1.0
+                e_i[i, k + l * p + i, self.n_diffuse + l] = 1.0
         self._e_b, self._e_i = e_b, e_i
 
     # -- per-bin values ---------------------------------------------------------------------------------
@@ -166,10 +168,12 @@ class Projection:
         return jnp.broadcast_to(lobes, (self.n_lobes, n, 3))
 
     def values(self, shape, albedo, wi, wo):
-        """Model values f = kd/π + Σ_l a_l ⊙ lobe_l at wi, wo: (N, 3), with albedo (K, 3) (kd first). Unlike
-        the model's `eval` the diffuse term is not masked to the upper hemisphere: every measurement-set bin
-        is above it."""
-        return albedo[0] / jnp.pi + jnp.einsum("lnc,lc->nc", self.lobes(shape, wi, wo), albedo[1:])
+        """Model values f = [kd/π] + Σ_l a_l ⊙ lobe_l at wi, wo: (N, 3), with albedo (K, 3) (kd first if the
+        model has it). Unlike the model's `eval` the diffuse term is not masked to the upper hemisphere: every
+        measurement-set bin is above it."""
+        nd = self.n_diffuse
+        f = jnp.einsum("lnc,lc->nc", self.lobes(shape, wi, wo), albedo[nd:])
+        return f + albedo[0] / jnp.pi if nd else f
 
     def _lobe_columns(self, shape, wi, wo):
         """The lobes as columns: (L, B) when the model's lobes are the same in every channel, else (L, 3, B)."""
@@ -180,7 +184,7 @@ class Projection:
         """The m columns of F, each (N,) (the same in every channel) or (3, N); without the derivative
         columns when `derivs` is False."""
         wi, wo = tg.wi, tg.wo
-        basis = [jnp.full(wi.shape[:1], 1.0 / jnp.pi)]
+        basis = [jnp.full(wi.shape[:1], 1.0 / jnp.pi)] if self.n_diffuse else []
         if self.n_lobes:
 
             def lobes_of(uu):

@@ -1,12 +1,18 @@
-"""The model abstraction and the registry.
+"""The model abstraction (docs/models.md).
 
 A model is a pure function of (params, wi, wo) -> f (..., 3) in 1/sr, linear RGB, not multiplied by cos θi,
-zero below the horizon (DESIGN.md §3). Params are a dict name -> jnp array: RGB params have shape (3,),
+zero below the horizon (docs/conventions.md). Params are a dict name -> jnp array: RGB params have shape (3,),
 scalar params shape (). Each parameter declares bounds and a default.
 
-The fitted family of DESIGN.md §4 is "kd/π + ks · lobe(shape)": `LinearModel` holds such a model's lobe
-(per unit ks, shape (..., 3)) so the fitter can solve kd, ks in closed form (variable projection) and iterate
-on the shape parameters only. Other models (Oren-Nayar, Disney, microfacet) are plain `Model`s.
+The fitted family is "kd/π + Σ_j a_j · lobe_j(shape)" (Ngan et al. 2005, §4): a `LinearModel` holds such a
+model's lobes (per unit albedo, shape (..., 3)) so the fitter can solve the albedos in closed form (variable
+projection) and iterate on the shape parameters only. Other models (Oren-Nayar, Disney, the composable
+microfacet family) are plain `Model`s: evaluated, rendered and tested, not fitted.
+
+What is specific to one model lives on the model, never in the fitter, report or renderer:
+- `space` (`brdffit.models.space.FitSpace`): its fit coordinates, canonical form and start strategy;
+- `sampling_roughness(params)`: a GGX α whose visible-normal sampling matches the lobe's width, for the
+  renderer's importance sampling (None: the renderer samples the cosine-weighted hemisphere only).
 """
 
 from __future__ import annotations
@@ -16,32 +22,9 @@ from dataclasses import dataclass, field
 
 import jax.numpy as jnp
 
-from brdffit.errors import BrdffitError
 from brdffit.geometry import above
-
-
-class UnknownModelError(BrdffitError, KeyError):
-    """Raised for a model name that is not in the registry; the message lists the valid names."""
-
-    def __str__(self):  # KeyError quotes its message; keep it readable
-        return str(self.args[0])
-
-
-@dataclass(frozen=True)
-class Param:
-    """One named parameter: bounds [lower, upper], a default, RGB (shape (3,)) or scalar, and what it means."""
-
-    name: str
-    lower: float
-    upper: float
-    default: float
-    rgb: bool = False
-    doc: str = ""
-
-    @property
-    def shape(self) -> tuple[int, ...]:
-        return (3,) if self.rgb else ()
-
+from brdffit.models.param import Param
+from brdffit.models.space import FitSpace
 
 KD = Param("kd", 0.0, float("inf"), 0.2, rgb=True, doc="Lambertian albedo (f = kd/π; physically ≤ 1)")
 KS = Param("ks", 0.0, float("inf"), 0.1, rgb=True, doc="specular lobe scale")
@@ -49,16 +32,24 @@ KS = Param("ks", 0.0, float("inf"), 0.1, rgb=True, doc="specular lobe scale")
 
 @dataclass(frozen=True)
 class Model:
-    """A BRDF model: name, parameters, and `eval(params, wi, wo) -> (..., 3)`."""
+    """A BRDF model: name, parameters, and `eval(params, wi, wo) -> (..., 3)`.
+
+    Flags the registry-wide tests check (tests/test_registry.py): `reciprocal` (f(wi, wo) = f(wo, wi)),
+    `energy_conserving` (white-furnace albedo ≤ 1 at unit albedos, with F = 1 where it has an F; the param
+    values that make F = 1 are `furnace_params`, e.g. {"f0": 1.0}), `fitted` (one of the Ngan et al. 2005
+    fitted set). `reference` is the paper (authors, year, title, equations)."""
 
     name: str
     params: tuple[Param, ...]
     eval_fn: Callable
     summary: str = ""
     reciprocal: bool = True
-    energy_conserving: bool = False  # white-furnace albedo ≤ 1 promised (with F = 1 where it has an F)
-    fitted: bool = False  # one of the DESIGN.md §4 fitted models
+    energy_conserving: bool = False
+    fitted: bool = False
     tags: tuple[str, ...] = field(default_factory=tuple)
+    reference: str = ""
+    sampling_roughness: Callable[[dict], float] | None = None
+    furnace_params: tuple[tuple[str, float], ...] = ()
 
     def eval(self, params, wi, wo):
         return self.eval_fn(params, wi, wo)
@@ -88,19 +79,22 @@ class Model:
 
 @dataclass(frozen=True)
 class LinearModel(Model):
-    """f = kd/π + ks ⊙ lobe(shape, wi, wo), zero below the horizon (Ngan et al. 2005, §4).
+    """f = [kd/π] + Σ_j a_j ⊙ lobe_j(shape, wi, wo), zero below the horizon (Ngan et al. 2005, §4).
 
-    `lobe_fn(shape, wi, wo)` returns the lobe per unit ks with shape (..., 3) (the three channels share the
-    shape params). `rgb_lobe` says the lobe may differ per channel (He's wavelength dependence); otherwise
-    its three channels are equal (a scalar lobe broadcast), which the fitter uses to form each product of
-    lobe values once instead of per channel. `shape_params` are the non-linear parameters the fitter
-    iterates on; `has_lobe` is False for Lambert.
+    `lobe_fn(shape, wi, wo)` returns the lobe per unit albedo, (..., 3), or (L, ..., 3) for L lobes (one per
+    param of `lobe_albedos`). `rgb_lobe` says the lobe may differ per channel (He's wavelength dependence, RGB
+    shape params); otherwise its three channels are equal (a scalar lobe broadcast), which the fitter uses to
+    form each product of lobe values once instead of per channel. `shape_params` are the non-linear
+    parameters the fitter iterates on (through `space` when the model has one); `diffuse` says whether the
+    model has the kd/π term (renderer-native conductors do not); `has_lobe` is False for Lambert.
     """
 
     lobe_fn: Callable | None = None
     shape_params: tuple[Param, ...] = ()
     lobe_albedos: tuple[Param, ...] = ()
     rgb_lobe: bool = False
+    diffuse: bool = True
+    space: FitSpace | None = None
 
     def lobe(self, shape, wi, wo):
         return self.lobe_fn(shape, wi, wo)
@@ -109,20 +103,37 @@ class LinearModel(Model):
     def has_lobe(self) -> bool:
         return self.lobe_fn is not None
 
+    @property
+    def albedo_names(self) -> tuple[str, ...]:
+        """Names of the linear RGB params, in the fitter's order: kd first (if any), then the lobe scales."""
+        return (("kd",) if self.diffuse else ()) + tuple(p.name for p in self.lobe_albedos)
 
-def linear_model(name, shape_params, lobe_fn, summary, lobe_albedos=(KS,), **kw) -> LinearModel:
-    """Build a `kd/π + Σ_j a_j·lobe_j` model; eval is derived from the lobes, masked to the upper hemisphere.
+    def fit_space(self) -> FitSpace:
+        """The model's `space`, or its shape params iterated directly."""
+        return self.space if self.space is not None else FitSpace(tuple(self.shape_params))
+
+
+def linear_model(
+    name, shape_params, lobe_fn, summary, lobe_albedos=(KS,), diffuse=True, identifiable=(), **kw
+) -> LinearModel:
+    """Build a `[kd/π] + Σ_j a_j·lobe_j` model; eval is derived from the lobes, masked to the upper hemisphere.
 
     With one albedo (the default, `ks`) `lobe_fn` returns (..., 3); with several it returns (L, ..., 3), one
-    lobe per albedo param in `lobe_albedos` (e.g. a two-lobe model with `ks`, `ks2`).
+    lobe per albedo param in `lobe_albedos` (e.g. a two-lobe model with `ks`, `ks2`). `diffuse=False` drops
+    the kd/π term (the model is then the lobes alone). `identifiable` (see `FitSpace`) gives a model without
+    a reparametrised `space` the ranges in which the measurement set determines its shape params.
     """
     shape_params = tuple(shape_params)
-    lobe_albedos = tuple(lobe_albedos)
-    params = (KD,) + (lobe_albedos + shape_params if lobe_fn is not None else ())
+    lobe_albedos = tuple(lobe_albedos) if lobe_fn is not None else ()
+    if not diffuse and lobe_fn is None:
+        raise ValueError(f"model {name!r}: a model with neither a diffuse term nor a lobe is zero")
+    params = ((KD,) if diffuse else ()) + lobe_albedos + (shape_params if lobe_fn is not None else ())
+    if identifiable and "space" not in kw:
+        kw["space"] = FitSpace(shape_params, identifiable=tuple(identifiable))
 
     def eval_fn(p, wi, wo):
         mask = above(wi, wo)[..., None]
-        f = jnp.broadcast_to(p["kd"] / jnp.pi, wi.shape[:-1] + (3,))
+        f = jnp.broadcast_to(p["kd"] / jnp.pi if diffuse else 0.0, wi.shape[:-1] + (3,))
         if lobe_fn is not None:
             lobes = lobe_fn(p, wi, wo)
             if len(lobe_albedos) == 1:
@@ -139,34 +150,28 @@ def linear_model(name, shape_params, lobe_fn, summary, lobe_albedos=(KS,), **kw)
         summary=summary,
         lobe_fn=lobe_fn,
         shape_params=shape_params,
-        lobe_albedos=lobe_albedos if lobe_fn is not None else (),
+        lobe_albedos=lobe_albedos,
+        diffuse=diffuse,
         fitted=kw.pop("fitted", True),
         **kw,
     )
 
 
-REGISTRY: dict[str, Model] = {}
+def roughness_of(name: str) -> Callable[[dict], float]:
+    """`sampling_roughness` for a model whose param `name` is a microfacet α (or a Beckmann RMS slope m)."""
+
+    def alpha(params: dict) -> float:
+        return float(jnp.mean(jnp.asarray(params[name])))
+
+    return alpha
 
 
-def register(model: Model) -> Model:
-    if model.name in REGISTRY:
-        raise ValueError(f"model {model.name!r} registered twice")
-    REGISTRY[model.name] = model
-    return model
+def roughness_of_exponent(name: str = "n") -> Callable[[dict], float]:
+    """`sampling_roughness` for a Phong-type exponent n: the Beckmann α with the same lobe width,
+    α = √(2/(n + 2)) (Walter et al. 2007, §5.2)."""
 
+    def alpha(params: dict) -> float:
+        n = float(jnp.mean(jnp.asarray(params[name])))
+        return float(jnp.sqrt(2.0 / (max(n, 0.0) + 2.0)))
 
-def get_model(name: str) -> Model:
-    """The registered model `name`; 'microfacet:NDF:G:F' builds (and registers) that microfacet combination."""
-    if name not in REGISTRY and name.startswith("microfacet:"):
-        from brdffit.models.microfacet import microfacet_from_name
-
-        return microfacet_from_name(name)
-    try:
-        return REGISTRY[name]
-    except KeyError:
-        raise UnknownModelError(f"unknown model {name!r}; valid models: {', '.join(sorted(REGISTRY))}") from None
-
-
-def fitted_models() -> list[str]:
-    """The DESIGN.md §4 fitted set, in registry order."""
-    return [n for n, m in REGISTRY.items() if m.fitted]
+    return alpha

@@ -17,10 +17,15 @@ general (the tests check both the promises and these counter-examples).
 
 from __future__ import annotations
 
+import math
+
 import jax.numpy as jnp
 
 from brdffit.geometry import dot, half_vector
-from brdffit.models.base import Param, linear_model, register
+from brdffit.models.base import linear_model, roughness_of, roughness_of_exponent
+from brdffit.models.param import Param
+from brdffit.models.registry import register
+from brdffit.models.space import FitSpace, outside_bounds
 from brdffit.terms import fresnel
 from brdffit.terms.ndf import exp_neg_ratio, safe_pow
 
@@ -85,6 +90,8 @@ WARD = register(
         (ALPHA_WARD,),
         ward_lobe,
         "Ward 1992 isotropic: kd/π + ks exp(−tan²θh/α²)/(4πα²√(cosθi cosθo)).",
+        sampling_roughness=roughness_of("alpha"),
+        identifiable=(("alpha", 0.03, 0.5),),
     )
 )
 
@@ -110,6 +117,8 @@ WARD_DUER = register(
         (ALPHA_WARD,),
         ward_duer_lobe,
         "Ward with Dür's normalisation: kd/π + ks exp(−tan²θh/α²)/(4πα² cosθi cosθo).",
+        sampling_roughness=roughness_of("alpha"),
+        identifiable=(("alpha", 0.03, 0.5),),
     )
 )
 
@@ -133,6 +142,8 @@ BLINN_PHONG = register(
         (N_PHONG,),
         blinn_phong_lobe,
         "Blinn-Phong: kd/π + ks (n+2)/(2π) cos^n θh.",
+        sampling_roughness=roughness_of_exponent(),
+        identifiable=(("n", 5.0, 2000.0),),
     )
 )
 
@@ -157,6 +168,8 @@ PHONG = register(
         phong_lobe,
         "Phong (Lewis 1994 normalisation): kd/π + ks (n+2)/(2π) max(0, r·wo)^n.",
         energy_conserving=True,
+        sampling_roughness=roughness_of_exponent(),
+        identifiable=(("n", 5.0, 2000.0),),
     )
 )
 
@@ -180,16 +193,43 @@ def lafortune_lobe(p, wi, wo):
     return _rgb(jnp.where(m, v, 0.0))
 
 
+LAFORTUNE_SHAPE = (
+    Param("cxy", -1.0, 1.0, -1.0, doc="lateral coefficient Cx = Cy (−Cz: specular, +Cz: retro)"),
+    Param("cz", 0.0, 1.0, 1.0, doc="normal coefficient Cz"),
+    N_PHONG,
+)
+
+
+def _lafortune_unreachable(params: dict) -> list[str]:
+    """Published (cxy, cz, n) this fit space cannot represent: cz < 0 (only the direction of (cxy, cz) with
+    cz ≥ 0 is fitted; the scale is irrelevant) and n outside its bounds."""
+    out = [f"cz = {float(params['cz']):.3g} < 0 (we fit cz ≥ 0)"] if float(params.get("cz", 0.0)) < 0 else []
+    return out + outside_bounds((N_PHONG,), params)
+
+
+def _lafortune_shape(v: dict) -> dict:
+    return {"cxy": jnp.cos(v["psi"]), "cz": jnp.sin(v["psi"]), "n": v["n"]}
+
+
+#: Lafortune's lobe is invariant to scaling (Cxy, Cz) together (the max(|Cz|, |Cxy|)^n normalisation cancels
+#: it), so only their direction is identifiable: the fitter iterates on ψ with (Cxy, Cz) = (cos ψ, sin ψ),
+#: ψ ∈ [0, π] (Cz ≥ 0), and reports the unit-norm pair.
+LAFORTUNE_SPACE = FitSpace(
+    (Param("psi", 0.0, math.pi, 0.75 * math.pi, doc="direction of (cxy, cz)"), N_PHONG),
+    to_shape=_lafortune_shape,
+    determines=(("psi", ("cxy", "cz")),),
+    unreachable=_lafortune_unreachable,
+    identifiable=(("psi", 0.55 * math.pi, 0.9 * math.pi), ("n", 5.0, 500.0)),
+)
+
 LAFORTUNE = register(
     linear_model(
         "lafortune",
-        (
-            Param("cxy", -1.0, 1.0, -1.0, doc="lateral coefficient Cx = Cy (−Cz: specular, +Cz: retro)"),
-            Param("cz", 0.0, 1.0, 1.0, doc="normal coefficient Cz"),
-            N_PHONG,
-        ),
+        LAFORTUNE_SHAPE,
         lafortune_lobe,
         "Lafortune 1997 single isotropic lobe: kd/π + ks (n+2)/(2π) (max(0, Cxy xy + Cz z)/max|C|)^n.",
+        space=LAFORTUNE_SPACE,
+        sampling_roughness=roughness_of_exponent(),
     )
 )
 
@@ -221,5 +261,8 @@ ASHIKHMIN_SHIRLEY = register(
         ashikhmin_shirley_lobe,
         "Ashikhmin-Shirley 2000 isotropic: kd/π + ks (n+1)/(8π) cos^n θh F(rs, h·wi)/((h·wi) max(cosθi, cosθo)).",
         energy_conserving=True,
+        sampling_roughness=roughness_of_exponent(),
+        identifiable=(("n", 5.0, 2000.0), ("rs", 0.02, 0.9)),
+        furnace_params=(("rs", 1.0),),
     )
 )

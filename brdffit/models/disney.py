@@ -32,7 +32,9 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from brdffit.geometry import dot, half_vector
-from brdffit.models.base import Model, Param, register
+from brdffit.models.base import Model
+from brdffit.models.param import Param
+from brdffit.models.registry import register
 from brdffit.terms import ndf as nd
 
 

@@ -63,7 +63,10 @@ import jax
 import jax.numpy as jnp
 from jax.scipy.special import erfc
 
-from brdffit.models.base import REGISTRY, Param, linear_model, register
+from brdffit.models.base import linear_model
+from brdffit.models.param import Param
+from brdffit.models.registry import REGISTRY, register
+from brdffit.models.space import FitSpace
 
 #: Wavelengths of the R, G, B channels in µm (BBM `Config::wavelength()`).
 WAVELENGTHS = (0.645, 0.526, 0.444)
@@ -404,9 +407,26 @@ SUMMARY = (
     "He shadowing, Cook Fresnel, real eta), no specular spike, as in Ngan et al. 2005 (BBM NganHe)"
 )
 
+#: He's start strategy. In the series regime (ĝ ≤ 18) its lobe is a narrow diffraction peak whose position and
+#: width move with all three params, and the cost has many local minima. On the recovery targets
+#: (tests/test_fit.py) a 6³ grid with 3 LM runs finds the global minimum for 4 of 5, a 9³ grid with 8 LM runs
+#: (from the grid's local minima first) for all 5; the other models need neither. The 729 points are scored on
+#: every 8th bin of the coarse set (its lobe costs ~30× a GGX lobe per bin); the LM runs use the whole coarse set.
+#: In the rough regime the lobe depends on σ/τ only (HE_MODEL.md §7), so recovery is tested in the series regime
+#: (ĝ ≤ 18 at normal incidence), where σ, τ and η are all identifiable.
+SPACE = FitSpace(
+    SHAPE_PARAMS,
+    grid_points=200,
+    n_starts=8,
+    grid_bins=8,
+    identifiable=(("sigma", 0.03, 0.12), ("tau", 8.0, 40.0), ("eta", 1.2, 3.0)),
+)
+
 if "he" in REGISTRY:  # re-import (e.g. importlib.reload): keep the first registration
     MODEL = REGISTRY["he"]
 else:
     MODEL = register(
-        linear_model("he", SHAPE_PARAMS, lobe, SUMMARY, reciprocal=True, energy_conserving=False, rgb_lobe=True)
+        linear_model(
+            "he", SHAPE_PARAMS, lobe, SUMMARY, reciprocal=True, energy_conserving=False, rgb_lobe=True, space=SPACE
+        )
     )

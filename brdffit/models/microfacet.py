@@ -18,7 +18,10 @@ from __future__ import annotations
 import jax.numpy as jnp
 
 from brdffit.geometry import dot, half_vector
-from brdffit.models.base import KS, REGISTRY, Model, Param, UnknownModelError, linear_model, register
+from brdffit.models.base import KS, Model, linear_model, roughness_of, roughness_of_exponent
+from brdffit.models.param import Param
+from brdffit.models.registry import REGISTRY, UnknownModelError, register, register_family
+from brdffit.models.space import FitSpace
 from brdffit.terms import fresnel as fr
 from brdffit.terms import ndf as nd
 from brdffit.terms import shadowing as sh
@@ -60,6 +63,8 @@ COOK_TORRANCE = register(
         (Param("m", 0.001, 1.5, 0.2, doc="Beckmann RMS slope"), F0),
         cook_torrance_lobe,
         "Cook-Torrance 1982: kd/π + ks D_Beckmann G_vgroove F(f0, h·wi)/(π cosθi cosθo).",
+        sampling_roughness=roughness_of("m"),
+        identifiable=(("m", 0.05, 0.6), ("f0", 0.02, 0.9)),
     )
 )
 
@@ -89,6 +94,9 @@ GGX = register(
         ggx_lobe,
         "GGX (Walter et al. 2007): kd/π + ks D_GGX G2 F(f0, h·wi)/(4 cosθi cosθo), height-correlated Smith G2.",
         energy_conserving=True,
+        sampling_roughness=roughness_of("alpha"),
+        identifiable=(("alpha", 0.03, 0.6), ("f0", 0.02, 0.9)),
+        furnace_params=(("f0", 1.0),),
     )
 )
 BECKMANN = register(
@@ -98,6 +106,9 @@ BECKMANN = register(
         beckmann_lobe,
         "Beckmann microfacet: kd/π + ks D_Beckmann G2 F(f0, h·wi)/(4 cosθi cosθo), exact Smith Λ, correlated G2.",
         energy_conserving=True,
+        sampling_roughness=roughness_of("alpha"),
+        identifiable=(("alpha", 0.03, 0.6), ("f0", 0.02, 0.9)),
+        furnace_params=(("f0", 1.0),),
     )
 )
 
@@ -110,15 +121,30 @@ def ggx2_lobes(p, wi, wo):
     return jnp.stack([one, two])
 
 
+def _sharper_lobe_first(p: dict) -> dict:
+    """ggx2 is symmetric under swapping (α, ks) with (α2, ks2): report the sharper lobe first (α ≤ α2)."""
+    if p["alpha"] <= p["alpha2"]:
+        return p
+    return {**p, "alpha": p["alpha2"], "alpha2": p["alpha"], "ks": p["ks2"], "ks2": p["ks"]}
+
+
+GGX2_SHAPE = (ALPHA, Param("alpha2", 0.001, 1.5, 0.4, doc="roughness of the second GGX lobe"), F0)
+
 GGX2 = register(
     linear_model(
         "ggx2",
-        (ALPHA, Param("alpha2", 0.001, 1.5, 0.4, doc="roughness of the second GGX lobe"), F0),
+        GGX2_SHAPE,
         ggx2_lobes,
         "two GGX lobes sharing F0: kd/π + ks·GGX(α) + ks2·GGX(α2); the fitter reports α ≤ α2.",
         lobe_albedos=(KS, Param("ks2", 0.0, float("inf"), 0.05, rgb=True, doc="second lobe scale")),
         energy_conserving=False,
         fitted=False,
+        space=FitSpace(
+            GGX2_SHAPE,
+            canonical=_sharper_lobe_first,
+            identifiable=(("alpha", 0.03, 0.12), ("alpha2", 0.3, 0.6), ("f0", 0.02, 0.9)),
+        ),
+        sampling_roughness=roughness_of("alpha"),
     )
 )
 
@@ -219,6 +245,8 @@ def make_microfacet(ndf="ggx", shadowing="smith-correlated", fresnel="schlick", 
         energy_conserving=ec,
         fitted=False,
         tags=("microfacet", ndf, shadowing, fresnel),
+        sampling_roughness=roughness_of_exponent() if ndf == "phong" else roughness_of("alpha"),
+        furnace_params=(("f0", 1.0),) if fresnel == "schlick" else (),
     )
 
 
@@ -255,3 +283,6 @@ def microfacet_from_name(name: str) -> Model:
     if canonical not in REGISTRY:
         register(make_microfacet(*parse_microfacet_name(name)))
     return REGISTRY[canonical]
+
+
+register_family("microfacet", microfacet_from_name)

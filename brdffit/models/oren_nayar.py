@@ -19,7 +19,9 @@ import math
 
 import jax.numpy as jnp
 
-from brdffit.models.base import Model, Param, register
+from brdffit.models.base import Model
+from brdffit.models.param import Param
+from brdffit.models.registry import register
 
 
 def oren_nayar_ab(sigma):

@@ -11,10 +11,10 @@ Materials (`Material`):
 
 BRDF importance sampling of an arbitrary model (documented choice): a GGX lobe around the mirror direction
 (visible-normal sampling, Heitz 2018) whose roughness α is *matched* to the material —
-from its parameters where the model has one (`alpha`, `m`; α = √(2/(n+2)) for a Phong-type exponent n,
-Walter et al. 2007 §5.2), else estimated from the BRDF itself (`estimate_lobe_alpha`: the half-width at half
-maximum of its specular peak on the θd = 0 slice, inverted through the GGX NDF). That proposal is always
-combined with cosine sampling (and light sampling of the environment's bright cones) by multiple
+the model's own `sampling_roughness(params)` where it declares one (its α or m; α = √(2/(n+2)) for a
+Phong-type exponent n, Walter et al. 2007 §5.2), else estimated from the BRDF itself (`estimate_lobe_alpha`:
+the half-width at half maximum of its specular peak on the θd = 0 slice, inverted through the GGX NDF). That
+proposal is always combined with cosine sampling (and light sampling of the environment's bright cones) by multiple
 importance sampling (Veach 1997), so the estimate stays unbiased whatever the match.
 """
 
@@ -184,37 +184,19 @@ def glass(ior=1.5, name="glass") -> Material:
     return Material(name=name, kind="dielectric", ior=float(ior))
 
 
-def _matched_alpha(model, params: dict) -> float | None:
-    """GGX α from a model's own roughness-like parameter (see module docstring), None if it has none."""
-    names = set(params)
-    for key in ("alpha", "m"):
-        if key in names:
-            return float(np.mean(np.asarray(params[key])))
-    if "n" in names:
-        n = float(np.mean(np.asarray(params["n"])))
-        return float(np.sqrt(2.0 / (max(n, 0.0) + 2.0)))
-    return None
-
-
 def from_model(model, params: dict | None = None, name: str | None = None) -> Material:
     """A registry model (name or `Model`) with params (a dict of numbers/lists; missing → defaults)."""
     from brdffit.models import get_model
 
     if isinstance(model, str):
-        _import_models()
-        if model.startswith("microfacet:"):
-            from brdffit.models.microfacet import microfacet_from_name
-
-            model = microfacet_from_name(model)
-        else:
-            model = get_model(model)
+        model = get_model(model)
     p = model.params_from(params or {})
     p32 = {k: jnp.asarray(v, F32) for k, v in p.items()}
 
     def f(wi, wo):
         return model.eval(p32, wi, wo)
 
-    alpha = _matched_alpha(model, p)
+    alpha = model.sampling_roughness(p) if model.sampling_roughness is not None else None
     return from_function(f, name=name or model.name, lobe_alpha=alpha)
 
 
@@ -232,18 +214,6 @@ def from_result(line: dict, name: str | None = None) -> Material:
 def from_measured(material, name: str | None = None) -> Material:
     """Measured data (`brdffit.data.sources.Material`) evaluated directly; NaN (invalid) shades as 0."""
     return from_function(material.evaluate, name=name or material.name)
-
-
-def _import_models():
-    """Register every model family that exists so far (other modules may still be in the making)."""
-    import importlib
-
-    for mod in ("brdffit.models.classic", "brdffit.models.microfacet", "brdffit.models.he"):
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as e:
-            if e.name != mod:
-                raise
 
 
 def estimate_lobe_alpha(brdf: Callable) -> float:

@@ -299,7 +299,7 @@ class Renderer:
         n_tiles = -(-npix // tile)
         sample = jax.vmap(lambda p, s: self._pixel_sample(p, s, jitter), in_axes=(0, None))
 
-        def run(start, one):
+        def run(start):
             def tile_body(t, out):
                 pix = (t * tile + jnp.arange(tile, dtype=jnp.int32)).astype(jnp.uint32)
 
@@ -310,11 +310,7 @@ class Renderer:
                 acc = jax.lax.fori_loop(0, n, body, V(zero, zero, zero))
                 return jax.lax.dynamic_update_slice(out, acc.array(), (t * tile, 0))
 
-            _ONE[0] = one
-            try:
-                out = jax.lax.fori_loop(0, n_tiles, tile_body, jnp.zeros((n_tiles * tile, 3), F32))
-            finally:
-                _ONE[0] = None
+            out = jax.lax.fori_loop(0, n_tiles, tile_body, jnp.zeros((n_tiles * tile, 3), F32))
             return out[:npix]
 
         return run
@@ -324,7 +320,7 @@ class Renderer:
         key = (n, jitter)
         if key not in self._compiled:
             t0 = time.perf_counter()
-            fn = jax.jit(self._pass_fn(n, jitter)).lower(jnp.uint32(0), F32(1.0)).compile()
+            fn = jax.jit(self._pass_fn(n, jitter)).lower(jnp.uint32(0)).compile()
             self._compiled[key] = (fn, time.perf_counter() - t0)
         return self._compiled[key]
 
@@ -351,7 +347,7 @@ class Renderer:
         fn, _ = self.compiled(n, self.jitter(spp))
         acc = None
         for j in range(math.ceil(spp / n)):
-            out = fn(jnp.uint32(j * n), F32(1.0))
+            out = fn(jnp.uint32(j * n))
             acc = out if acc is None else acc + out
             if callback is not None:
                 callback((j + 1) * n, self._image(acc / ((j + 1) * n)))
@@ -373,19 +369,11 @@ class Renderer:
         return np.asarray(jax.jit(jax.vmap(one))(o, d, idx))
 
 
-_ONE = [None]  # a runtime 1.0 (an argument of the compiled pass) while a pass is being traced
-
-
 def _barrier(x):
-    """Materialise x once. XLA's CPU fusion would otherwise re-compute a shared elementwise chain inside
-    every fusion that consumes it (several times over for a long shading program); it does not duplicate an
-    'expensive' producer such as a division, and a division by a runtime 1.0 cannot be folded away."""
-    one = _ONE[0]
-    if one is None:
-        return x
-    return jax.tree_util.tree_map(
-        lambda a: a / one if jnp.issubdtype(jnp.result_type(a), jnp.floating) else a, x
-    )
+    """Materialise x once (`jax.lax.optimization_barrier`). XLA's CPU fusion would otherwise re-compute a
+    shared elementwise chain inside every fusion that consumes it (several times over for a long shading
+    program); no computation moves across the barrier, so its consumers read the materialised values."""
+    return jax.lax.optimization_barrier(x)
 
 
 def _where_entry(mask, a, b):

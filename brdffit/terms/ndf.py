@@ -170,7 +170,7 @@ def lambda_phong(cos_t, n):
 
 # trapezoidal rule in τ for `lambda_gtr_numeric`: nodes τ_k = k h, k = 1..N (the integrand is 0 at τ = 0)
 _GTR_N = 96
-_K = jnp.arange(1, _GTR_N + 1, dtype=jnp.float64)
+_K = np.arange(1, _GTR_N + 1, dtype=np.float64)  # numpy: takes the float width of the trace it enters
 _GTR_TAIL = 36.0  # the integrand decays like e^(−τ) past the peak: e^(−36) ≈ 2e-16
 _LN2 = float(np.log(2.0))
 

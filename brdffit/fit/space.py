@@ -1,0 +1,119 @@
+"""The fitter's coordinates for a model's `FitSpace` (docs/fitting.md, "Box coordinates" and "Starts").
+
+Each fit parameter lives in [lo, hi] as a function of a box coordinate u ∈ [0, 1]: θ = lo + (hi − lo)·u, or
+log θ = log lo + (log hi − log lo)·u for wide positive ranges. An RGB fit parameter is three coordinates, one
+per channel. Starts come from a product grid over the fit parameters (an RGB parameter takes one grid value
+for its three channels), scored by the projected cost; LM then frees every coordinate.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+
+from brdffit.models import LinearModel, Param
+from brdffit.models.space import FitSpace
+
+
+def fit_space(model: LinearModel) -> FitSpace:
+    """The model's fit space (its own `space`, or its shape params iterated directly)."""
+    return model.fit_space()
+
+
+def coordinates(space: FitSpace) -> list[tuple[Param, int | None]]:
+    """The box coordinates in order: (param, channel) for each channel of an RGB param, (param, None) else."""
+    out: list[tuple[Param, int | None]] = []
+    for p in space.params:
+        out += [(p, c) for c in range(3)] if p.rgb else [(p, None)]
+    return out
+
+
+def n_coordinates(space: FitSpace) -> int:
+    return len(coordinates(space))
+
+
+def coordinate_names(space: FitSpace) -> list[str]:
+    """'alpha' for a scalar coordinate, 'alpha[r]' / '[g]' / '[b]' for the channels of an RGB one."""
+    return [p.name if c is None else f"{p.name}[{'rgb'[c]}]" for p, c in coordinates(space)]
+
+
+def _is_log(p: Param) -> bool:
+    return p.lower > 0 and p.upper / p.lower > 50.0
+
+
+def to_param(p: Param, u):
+    """The param at box coordinate u ∈ [0, 1]: lo + (hi − lo) u, or log-linear for wide positive ranges.
+
+    The solver keeps u in [0, 1] by projection (`brdffit.fit.solver.BoxDescent`), so a param whose optimum
+    lies on a bound stops exactly there; a smooth unconstrained transform (sigmoid, sine) instead makes
+    Gauss–Newton chase the bound for hundreds of steps, because JᵀJ vanishes there while the true curvature
+    does not."""
+    u = jnp.clip(u, 0.0, 1.0)
+    if _is_log(p):
+        return jnp.exp(math.log(p.lower) + (math.log(p.upper) - math.log(p.lower)) * u)
+    return p.lower + (p.upper - p.lower) * u
+
+
+def space_shape(space: FitSpace, u) -> dict:
+    """The model's shape params at box coordinates u (n_coordinates,)."""
+    values, i = {}, 0
+    for p in space.params:
+        if p.rgb:
+            values[p.name] = to_param(p, u[i : i + 3])
+            i += 3
+        else:
+            values[p.name] = to_param(p, u[i])
+            i += 1
+    return space.to_shape(values)
+
+
+def _tie_matrix(space: FitSpace) -> np.ndarray:
+    """(n_coordinates, n_params) 0/1: the coordinates of each fit param (an RGB param's three share one)."""
+    coords = coordinates(space)
+    out = np.zeros((len(coords), len(space.params)))
+    for row, (p, _) in enumerate(coords):
+        out[row, space.params.index(p)] = 1.0
+    return out
+
+
+def grid(space: FitSpace, total: int) -> np.ndarray:
+    """A product grid of starts over the fit params (about `total` points when there are two), spread evenly
+    in each box axis, in box coordinates (n, n_coordinates): an RGB param's channels share each grid value."""
+    d = len(space.params)
+    if d == 0:
+        return np.zeros((1, 0))
+    # `total` per axis pair: 48 points for one param, ~10 per axis for two, 6 per axis for three
+    per = max(3, int(round((total * 2 ** (d - 1)) ** (1.0 / d))))
+    axes = [np.linspace(0.02, 0.98, per) for _ in range(d)]
+    tied = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
+    return tied @ _tie_matrix(space).T
+
+
+def start_order(costs, d: int):
+    """Grid indices in the order LM starts are taken: the grid's local minima (no better neighbour along
+    any of the d grid axes, i.e. one point per basin the grid resolves) by cost, then every other point by cost.
+
+    Taking the n best points outright tends to pick n neighbours in one basin; local minima first spreads
+    the starts over distinct basins (for He, whose cost has many, the difference between finding the global
+    minimum or not for some recovery targets)."""
+    per = round(costs.shape[0] ** (1.0 / d))
+    c = costs.reshape((per,) * d)
+    padded = jnp.pad(c, 1, constant_values=jnp.inf)
+    is_min = jnp.ones(c.shape, bool)
+    for ax in range(d):
+        for lo in (0, 2):
+            idx = tuple(slice(lo, lo + per) if a == ax else slice(1, 1 + per) for a in range(d))
+            is_min = is_min & (c <= padded[idx])
+    return jnp.lexsort((costs, ~is_min.ravel()))
+
+
+def at_bound(space: FitSpace, u, tol: float = 1e-6) -> list[str]:
+    """The model params set by a coordinate that ended within `tol` of its box bound (in the model's terms:
+    Lafortune's ψ at a bound reports cxy, cz)."""
+    out: list[str] = []
+    for (p, _), x in zip(coordinates(space), np.asarray(u), strict=True):
+        if x < tol or x > 1 - tol:
+            out += [n for n in space.model_params_of(p.name) if n not in out]
+    return out

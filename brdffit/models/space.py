@@ -1,0 +1,67 @@
+"""How the fitter sees a model: its fit coordinates, the map to the model's shape params, a canonical form of
+equivalent parameter sets, and the start strategy (docs/fitting.md, "Fit spaces").
+
+A model that needs none of this (most) has no `space`; the fitter then iterates on its shape params directly
+(`default_space`). A model with a reparametrisation (Lafortune's scale-free (Cxy, Cz)), a symmetry (two
+identical lobes) or a hard cost landscape (He's series regime) declares a `FitSpace` where it is defined, so
+that the fitter, the report and the renderer never mention a model by name.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from brdffit.models.param import Param
+
+
+def _same(values: dict) -> dict:
+    return dict(values)
+
+
+@dataclass(frozen=True)
+class FitSpace:
+    """The fit coordinates of a linear-in-albedo model.
+
+    - `params`: the iterated parameters; an RGB `Param` is three coordinates (one per channel).
+    - `to_shape(values)`: the model's shape params from a dict of coordinate values (identity by default).
+    - `canonical(params)`: one representative of a set of equivalent full parameter dicts (plain numbers), e.g.
+      the sharper of two identical lobes first; applied to every reported fit.
+    - `determines`: pairs (coordinate, model params it sets) for coordinates that are not model params, so a
+      coordinate stopped at its bound is reported in the model's own terms.
+    - `unreachable(params)`: reasons why a given (e.g. published) shape-parameter set is outside what this
+      space can represent; by default the bounds of the model's shape params are checked.
+    - `identifiable`: (coordinate, lo, hi) ranges in which the standard measurement set determines the
+      coordinate (e.g. a lobe must be wider than the MERL θh bins); the recovery tests draw their truths there.
+      A coordinate not listed is drawn from the middle half of its box axis.
+    - `grid_points`, `n_starts`, `grid_bins`: the start strategy (about `grid_points` grid starts, LM from the
+      best `n_starts` of them, the grid scored on every `grid_bins`-th bin of the coarse set).
+    """
+
+    params: tuple[Param, ...]
+    to_shape: Callable[[dict], dict] = _same
+    canonical: Callable[[dict], dict] = _same
+    determines: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    unreachable: Callable[[dict], list[str]] | None = None
+    identifiable: tuple[tuple[str, float, float], ...] = ()
+    grid_points: int = 48
+    n_starts: int = 3
+    grid_bins: int = 1
+
+    def model_params_of(self, coordinate: str) -> tuple[str, ...]:
+        """The model params a fit coordinate sets (itself when it is one)."""
+        return dict(self.determines).get(coordinate, (coordinate,))
+
+
+def outside_bounds(params: tuple[Param, ...], values: dict) -> list[str]:
+    """'name = v outside [lo, hi]' for every scalar or RGB value of `params` in `values` beyond its bounds."""
+    out = []
+    for p in params:
+        if p.name not in values:
+            continue
+        v = values[p.name]
+        for x in v if isinstance(v, list | tuple) else [v]:
+            if not p.lower <= float(x) <= p.upper:
+                out.append(f"{p.name} = {float(x):.3g} outside the bounds [{p.lower:g}, {p.upper:g}]")
+                break
+    return out
