@@ -65,7 +65,11 @@ def conductor(cos_i, eta, k):
     eta2, k2 = eta**2, k**2
     t0 = eta2 - k2 - s2
     a2b2 = jnp.sqrt(t0**2 + 4.0 * eta2 * k2)
-    a = jnp.sqrt(jnp.maximum(0.0, 0.5 * (a2b2 + t0)))
+    # a² = (a² + b² + t0)/2, formed without cancellation where t0 < 0 ((a²+b²)² − t0² = 4η²k²), so that it is
+    # 0 only where ηk = 0; there the square root's derivative is taken as 0 (not ∞·0 = NaN in a tangent)
+    a_sq = jnp.where(t0 >= 0.0, 0.5 * (a2b2 + t0), 2.0 * eta2 * k2 / jnp.where(t0 >= 0.0, 1.0, a2b2 - t0))
+    pos = a_sq > 0.0
+    a = jnp.where(pos, jnp.sqrt(jnp.where(pos, a_sq, 1.0)), 0.0)
     t1 = a2b2 + c2
     t2 = 2.0 * a * c
     rs = (t1 - t2) / (t1 + t2)

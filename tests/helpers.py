@@ -1,0 +1,125 @@
+"""Helpers shared by the model tests: direction pairs, parameter draws, white-furnace quadrature."""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from brdffit.fit.space import coordinates, to_param
+from brdffit.models import REGISTRY, LinearModel
+
+
+def dirs(cos_t, phi):
+    s = np.sqrt(np.maximum(0.0, 1 - cos_t**2))
+    return np.stack([s * np.cos(phi), s * np.sin(phi), cos_t], -1)
+
+
+def random_pairs(n, seed=0, grazing=True):
+    """n random (wi, wo) in the upper hemisphere; with `grazing`, the first 7 are normal, grazing (1e-3, 1e-6),
+    retro-reflection and the exact mirror direction."""
+    rng = np.random.default_rng(seed)
+    ci = rng.uniform(0.0, 1.0, n)
+    co = rng.uniform(0.0, 1.0, n)
+    if grazing:
+        ci[:5] = [1.0, 1e-3, 1e-6, 0.5, 1.0]
+        co[:5] = [1.0, 1e-3, 0.5, 1e-6, 0.2]
+    wi = dirs(ci, rng.uniform(0, 2 * np.pi, n))
+    wo = dirs(co, rng.uniform(0, 2 * np.pi, n))
+    if grazing:
+        wo[5] = wi[5]  # retro
+        wo[6] = wi[6] * np.array([-1, -1, 1])  # exact mirror
+    return wi, wo
+
+
+def registered(kind=None) -> list[str]:
+    """Registry names (in registration order), optionally only the `LinearModel`s (fittable)."""
+    return [n for n, m in REGISTRY.items() if kind is None or isinstance(m, kind)]
+
+
+def fittable() -> list[str]:
+    return registered(LinearModel)
+
+
+def box_params(model, u: float) -> dict:
+    """Every param of `model` at box coordinate u of its bounds (the fitter's map: log-linear for wide positive
+    ranges); unbounded albedos take u·2·default."""
+    out = {}
+    for p in model.params:
+        if np.isfinite(p.upper):
+            v = float(to_param(p, jnp.asarray(u)))
+        else:
+            v = 2.0 * u * p.default
+        out[p.name] = jnp.full(p.shape, v, dtype=jnp.float64)
+    return out
+
+
+def draw_identifiable(model: LinearModel, rng) -> dict:
+    """Random full params of a fittable model inside its identifiable ranges (`FitSpace.identifiable`; the
+    middle half of the box otherwise), in canonical form, with random albedos."""
+    space = model.fit_space()
+    ranges = {name: (lo, hi) for name, lo, hi in space.identifiable}
+    values = {}
+    for p in space.params:
+        if p.name in ranges:
+            lo, hi = ranges[p.name]
+        else:
+            lo, hi = float(to_param(p, jnp.asarray(0.25))), float(to_param(p, jnp.asarray(0.75)))
+        log = lo > 0 and hi / lo > 20
+        n = 3 if p.rgb else None
+        v = np.exp(rng.uniform(np.log(lo), np.log(hi), n)) if log else rng.uniform(lo, hi, n)
+        values[p.name] = jnp.asarray(v)
+    shape = space.to_shape(values)
+    out = {k: np.asarray(v).tolist() for k, v in shape.items()}
+    if model.diffuse:
+        out["kd"] = rng.uniform(0.02, 0.5, 3).tolist()
+    for a in model.lobe_albedos:
+        out[a.name] = rng.uniform(0.05, 1.0, 3).tolist()
+    return space.canonical(out)
+
+
+# ------------------------------------------------------------------------------ white-furnace quadrature
+
+
+def _gl(a, b, n):
+    x, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (b - a) * (x + 1) + a, 0.5 * (b - a) * w
+
+
+def _composite(breaks, n):
+    xs, ws = zip(*(_gl(a, b, n) for a, b in zip(breaks[:-1], breaks[1:], strict=True)), strict=True)
+    return np.concatenate(xs), np.concatenate(ws)
+
+
+def albedo_nodes(theta_i, width, n=14):
+    """Product Gauss–Legendre nodes for ∫ · cos θo dωo over the upper hemisphere of wo, composite in θo and
+    φo with breakpoints at multiples of `width` around the mirror direction (θo = θi, φo = π) so that narrow
+    lobes are resolved; φo ∈ [0, π] (mirror symmetry of isotropic BRDFs with wi in the xz plane). Fixed sizes
+    (zero-length segments get zero weight) so one jit covers every configuration."""
+    offs = width * np.array([0.5, 1, 2, 4, 8, 16])
+    tb = np.sort(np.clip(np.concatenate([[0, np.pi / 2, theta_i], theta_i - offs, theta_i + offs]), 0, np.pi / 2))
+    t, wt = _composite(tb, n)
+    pw = offs / max(np.sin(theta_i), width)
+    pb = np.sort(np.clip(np.concatenate([[0, np.pi], np.pi - pw]), 0, np.pi))
+    ph, wp = _composite(pb, n)
+    T, P = np.meshgrid(t, ph, indexing="ij")
+    W = 2 * np.outer(wt * np.sin(t) * np.cos(t), wp)
+    wo = np.stack([np.sin(T) * np.cos(P), np.sin(T) * np.sin(P), np.cos(T)], -1)
+    return wo.reshape(-1, 3), W.reshape(-1)
+
+
+def albedos(model, configs, n=14):
+    """configs: list of (params dict, θi, width) -> directional albedo of channel 0, one jit for all."""
+    nodes = [albedo_nodes(t, w, n) for _, t, w in configs]
+    wo = np.stack([n[0] for n in nodes])
+    wts = np.stack([n[1] for n in nodes])
+    wi = np.stack([np.broadcast_to([np.sin(t), 0.0, np.cos(t)], wo.shape[1:]) for _, t, _ in configs])
+    P = {k: jnp.stack([jnp.asarray(c[0][k]) for c in configs]) for k in configs[0][0]}
+    f = jax.jit(jax.vmap(model.eval))(P, jnp.asarray(wi), jnp.asarray(wo))
+    return np.sum(np.asarray(f)[..., 0] * wts, axis=-1)
+
+
+__all__ = [
+    "albedo_nodes", "albedos", "box_params", "coordinates", "dirs", "draw_identifiable", "fittable",
+    "random_pairs", "registered",
+]
