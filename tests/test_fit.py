@@ -21,7 +21,7 @@ from brdffit.fit.varpro import nnls_small
 from brdffit.measure import measurement_set
 from brdffit.models import get_model
 
-FULL = measurement_set(1)  # the standard set of DESIGN §5
+FULL = measurement_set(1)  # the standard set (docs/metric.md)
 COARSE = measurement_set(FitConfig().coarse_stride)
 
 
@@ -43,62 +43,29 @@ def test_nnls_small_matches_scipy():
 
 # -------------------------------------------------------------------------------------------- recovery
 
-RNG_RANGES = {  # "recoverable" interiors of the bounds: a lobe narrower than the MERL θh grid is not
-    "ward": {"alpha": (0.03, 0.5)},
-    "ward-duer": {"alpha": (0.03, 0.5)},
-    "blinn-phong": {"n": (5.0, 2000.0)},
-    "phong": {"n": (5.0, 2000.0)},
-    "lafortune": {"psi": (0.55 * np.pi, 0.9 * np.pi), "n": (5.0, 500.0)},
-    "cook-torrance": {"m": (0.05, 0.6), "f0": (0.02, 0.9)},
-    "ashikhmin-shirley": {"n": (5.0, 2000.0), "rs": (0.02, 0.9)},
-    "ggx": {"alpha": (0.03, 0.6), "f0": (0.02, 0.9)},
-    "beckmann": {"alpha": (0.03, 0.6), "f0": (0.02, 0.9)},
-    # He in the series regime (ĝ ≤ 18 at normal incidence), where σ, τ and η are all identifiable; in the
-    # rough regime the lobe depends on σ/τ only (HE_MODEL.md §7).
-    "he": {"sigma": (0.03, 0.12), "tau": (8.0, 40.0), "eta": (1.2, 3.0)},
-    "lambert": {},
-}
-LOG_PARAMS = {"n"}
+# Recovery of every fittable model's own data is registry-wide (tests/test_registry.py, on the (1, 2, 2) set).
+# Here: the production configuration (FitConfig(), polish on the full standard set) on one model.
 
 
-def _draw(model_name, rng):
-    true = {"kd": rng.uniform(0.02, 0.5, 3)}
-    if model_name != "lambert":
-        true["ks"] = rng.uniform(0.05, 1.0, 3)
-    for name, (lo, hi) in RNG_RANGES[model_name].items():
-        true[name] = float(np.exp(rng.uniform(np.log(lo), np.log(hi)))) if name in LOG_PARAMS else rng.uniform(lo, hi)
-    if model_name == "lafortune":  # unit-norm (cxy, cz), the representative the fitter reports
-        psi = true.pop("psi")
-        true["cxy"], true["cz"] = float(np.cos(psi)), float(np.sin(psi))
-    return true
-
-
-# He costs ~30× a GGX evaluation (a 64-term series per bin), so its recovery runs on every other θd and φd
-# bin (227k of the 910k bins) to keep the suite's time in bounds; every other model uses the standard set.
-HE_CFG = FitConfig(full_stride=(1, 2, 2), coarse_stride=(1, 4, 8))
-
-
-@pytest.mark.parametrize("model_name", list(RNG_RANGES))
-def test_recovers_known_params(model_name):
-    """Noise-free data from the model itself, 5 random parameter sets, the full standard set: the fit gets
-    back to error < 1e-6 of the data's RMS and shape params within 1e-3 relative."""
-    model = get_model(model_name)
-    cfg = HE_CFG if model_name == "he" else FitConfig()
-    full, coarse = measurement_set(cfg.full_stride), measurement_set(cfg.coarse_stride)
-    rng = np.random.default_rng(sum(map(ord, model_name)))
-    truths = [_draw(model_name, rng) for _ in range(5)]
-    data_f = np.stack([np.asarray(model.eval(model.params_from(t), full.wi, full.wo)) for t in truths])
-    data_c = np.stack([np.asarray(model.eval(model.params_from(t), coarse.wi, coarse.wo)) for t in truths])
-    rows = fit_arrays(model_name, data_c, data_f, coarse, full, cfg)
+def test_recovers_known_params_on_the_standard_set():
+    """GGX data at 3 random parameter sets, the default FitConfig (full standard set): error < 1e-6 of the
+    data's RMS and every param within 1e-3 relative."""
+    model = get_model("ggx")
+    rng = np.random.default_rng(7)
+    truths = [
+        {"kd": rng.uniform(0.02, 0.5, 3), "ks": rng.uniform(0.05, 1.0, 3), "alpha": rng.uniform(0.03, 0.6),
+         "f0": rng.uniform(0.02, 0.9)}
+        for _ in range(3)
+    ]
+    data_f = np.stack([np.asarray(model.eval(model.params_from(t), FULL.wi, FULL.wo)) for t in truths])
+    data_c = np.stack([np.asarray(model.eval(model.params_from(t), COARSE.wi, COARSE.wo)) for t in truths])
+    rows = fit_arrays("ggx", data_c, data_f, COARSE, FULL, FitConfig())
     for truth, row, data in zip(truths, rows, data_f, strict=True):
-        rms = float(metrics.ngan_error(jnp.zeros_like(data), jnp.asarray(data), full))
+        rms = float(metrics.ngan_error(jnp.zeros_like(data), jnp.asarray(data), FULL))
         assert row["error"] / rms < 1e-6, (truth, row)
         assert row["converged"], row
-        for name in RNG_RANGES[model_name]:
-            names = ("cxy", "cz") if name == "psi" else (name,)
-            for n in names:
-                np.testing.assert_allclose(row["params"][n], truth[n], rtol=1e-3, atol=1e-6, err_msg=f"{n}: {row}")
-        np.testing.assert_allclose(row["params"]["kd"], truth["kd"], rtol=1e-3, atol=1e-6)
+        for n in ("kd", "ks", "alpha", "f0"):
+            np.testing.assert_allclose(row["params"][n], truth[n], rtol=1e-3, atol=1e-6, err_msg=f"{n}: {row}")
 
 
 # --------------------------------------------------------------------------------- invalid data, bounds

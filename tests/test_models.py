@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import albedos, random_pairs
 from scipy.special import erf
 
 import brdffit  # noqa: F401  (float64)
@@ -44,26 +45,6 @@ def get(name):
 
 
 ALL = FITTED + OTHERS + COMPOSITES
-
-
-def _dirs(cos_t, phi):
-    s = np.sqrt(np.maximum(0.0, 1 - cos_t**2))
-    return np.stack([s * np.cos(phi), s * np.sin(phi), cos_t], -1)
-
-
-def random_pairs(n, seed=0, grazing=True):
-    rng = np.random.default_rng(seed)
-    ci = rng.uniform(0.0, 1.0, n)
-    co = rng.uniform(0.0, 1.0, n)
-    if grazing:
-        ci[:5] = [1.0, 1e-3, 1e-6, 0.5, 1.0]
-        co[:5] = [1.0, 1e-3, 0.5, 1e-6, 0.2]
-    wi = _dirs(ci, rng.uniform(0, 2 * np.pi, n))
-    wo = _dirs(co, rng.uniform(0, 2 * np.pi, n))
-    if grazing:
-        wo[5] = wi[5]  # retro
-        wo[6] = wi[6] * np.array([-1, -1, 1])  # exact mirror
-    return wi, wo
 
 
 def random_params(model, rng):
@@ -188,31 +169,6 @@ def test_fitted_param_names_and_bounds():
 # ------------------------------------------------------------ reciprocity, positivity, horizon
 
 
-@pytest.mark.parametrize("name", ALL)
-def test_reciprocity_positivity_horizon(name):
-    model = get(name)
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
-    p = random_params(model, rng)
-    wi, wo = random_pairs(300, seed=11)
-    ev = jax.jit(model.eval)
-    f = np.asarray(ev(p, jnp.asarray(wi), jnp.asarray(wo)))
-    g = np.asarray(ev(p, jnp.asarray(wo), jnp.asarray(wi)))
-    assert f.shape == (300, 3)
-    assert np.all(np.isfinite(f)) and np.all(f >= 0), name
-    assert np.max(f) > 0
-    if model.reciprocal:
-        np.testing.assert_allclose(f, g, rtol=1e-10, atol=1e-300)
-    # below the horizon: either direction
-    flip = np.array([1.0, 1.0, -1.0])
-    for a, b in ((wi * flip, wo), (wi, wo * flip), (wi * flip, wo * flip)):
-        v = np.asarray(ev(p, jnp.asarray(a), jnp.asarray(b)))
-        assert np.all(v == 0.0), name
-    # exactly in the horizon plane: 0
-    hz = _dirs(np.zeros(4), np.array([0.0, 1.0, 2.0, 3.0]))
-    v = np.asarray(ev(p, jnp.asarray(hz), jnp.asarray(wo[:4])))
-    assert np.all(v == 0.0)
-
-
 def test_lafortune_scale_invariance():
     m = REGISTRY["lafortune"]
     wi, wo = random_pairs(200, seed=5)
@@ -226,44 +182,6 @@ def test_lafortune_scale_invariance():
 
 
 # --------------------------------------------------------------------- white furnace (albedo)
-
-
-def _gl(a, b, n):
-    x, w = np.polynomial.legendre.leggauss(n)
-    return 0.5 * (b - a) * (x + 1) + a, 0.5 * (b - a) * w
-
-
-def _composite(breaks, n):
-    xs, ws = zip(*(_gl(a, b, n) for a, b in zip(breaks[:-1], breaks[1:], strict=True)), strict=True)
-    return np.concatenate(xs), np.concatenate(ws)
-
-
-def albedo_nodes(theta_i, width, n=14):
-    """Product Gauss–Legendre nodes for ∫ · cos θo dωo over the upper hemisphere of wo, composite in θo and
-    φo with breakpoints at multiples of `width` around the mirror direction (θo = θi, φo = π) so that narrow
-    lobes are resolved; φo ∈ [0, π] (mirror symmetry of isotropic BRDFs with wi in the xz plane). Fixed sizes
-    (zero-length segments get zero weight) so one jit covers every configuration."""
-    offs = width * np.array([0.5, 1, 2, 4, 8, 16])
-    tb = np.sort(np.clip(np.concatenate([[0, np.pi / 2, theta_i], theta_i - offs, theta_i + offs]), 0, np.pi / 2))
-    t, wt = _composite(tb, n)
-    pw = offs / max(np.sin(theta_i), width)
-    pb = np.sort(np.clip(np.concatenate([[0, np.pi], np.pi - pw]), 0, np.pi))
-    ph, wp = _composite(pb, n)
-    T, P = np.meshgrid(t, ph, indexing="ij")
-    W = 2 * np.outer(wt * np.sin(t) * np.cos(t), wp)
-    wo = np.stack([np.sin(T) * np.cos(P), np.sin(T) * np.sin(P), np.cos(T)], -1)
-    return wo.reshape(-1, 3), W.reshape(-1)
-
-
-def albedos(model, configs, n=14):
-    """configs: list of (params dict, θi, width) -> directional albedo of channel 0, one jit for all."""
-    nodes = [albedo_nodes(t, w, n) for _, t, w in configs]
-    wo = np.stack([n[0] for n in nodes])
-    wts = np.stack([n[1] for n in nodes])
-    wi = np.stack([np.broadcast_to([np.sin(t), 0.0, np.cos(t)], wo.shape[1:]) for _, t, _ in configs])
-    P = {k: jnp.stack([jnp.asarray(c[0][k]) for c in configs]) for k in configs[0][0]}
-    f = jax.jit(jax.vmap(model.eval))(P, jnp.asarray(wi), jnp.asarray(wo))
-    return np.sum(np.asarray(f)[..., 0] * wts, axis=-1)
 
 
 THETA_I = np.radians([0.0, 30.0, 60.0, 80.0, 89.0])

@@ -37,7 +37,10 @@ class Model:
     Flags the registry-wide tests check (tests/test_registry.py): `reciprocal` (f(wi, wo) = f(wo, wi)),
     `energy_conserving` (white-furnace albedo ≤ 1 at unit albedos, with F = 1 where it has an F; the param
     values that make F = 1 are `furnace_params`, e.g. {"f0": 1.0}), `fitted` (one of the Ngan et al. 2005
-    fitted set). `reference` is the paper (authors, year, title, equations)."""
+    fitted set). `reference` is the paper (authors, year, title, equations). `tags` classify the model
+    ("report": in the report's default set besides the fitted ones). `counterparts` name the models the report
+    compares it with: ("mirror", M) — the same lobe about the mirror direction instead of the half vector (Ngan
+    et al. 2005, §5.2); ("one-lobe", M) — the one-lobe model of which this is the two-lobe extension."""
 
     name: str
     params: tuple[Param, ...]
@@ -50,6 +53,7 @@ class Model:
     reference: str = ""
     sampling_roughness: Callable[[dict], float] | None = None
     furnace_params: tuple[tuple[str, float], ...] = ()
+    counterparts: tuple[tuple[str, str], ...] = ()
 
     def eval(self, params, wi, wo):
         return self.eval_fn(params, wi, wo)

@@ -92,6 +92,7 @@ WARD = register(
         "Ward 1992 isotropic: kd/π + ks exp(−tan²θh/α²)/(4πα²√(cosθi cosθo)).",
         sampling_roughness=roughness_of("alpha"),
         identifiable=(("alpha", 0.03, 0.5),),
+        counterparts=(("mirror", "lafortune"),),
     )
 )
 
@@ -144,6 +145,7 @@ BLINN_PHONG = register(
         "Blinn-Phong: kd/π + ks (n+2)/(2π) cos^n θh.",
         sampling_roughness=roughness_of_exponent(),
         identifiable=(("n", 5.0, 2000.0),),
+        counterparts=(("mirror", "phong"),),
     )
 )
 

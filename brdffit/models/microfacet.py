@@ -65,6 +65,7 @@ COOK_TORRANCE = register(
         "Cook-Torrance 1982: kd/π + ks D_Beckmann G_vgroove F(f0, h·wi)/(π cosθi cosθo).",
         sampling_roughness=roughness_of("m"),
         identifiable=(("m", 0.05, 0.6), ("f0", 0.02, 0.9)),
+        counterparts=(("mirror", "lafortune"),),
     )
 )
 
@@ -145,6 +146,8 @@ GGX2 = register(
             identifiable=(("alpha", 0.03, 0.12), ("alpha2", 0.3, 0.6), ("f0", 0.02, 0.9)),
         ),
         sampling_roughness=roughness_of("alpha"),
+        counterparts=(("one-lobe", "ggx"),),
+        tags=("report",),
     )
 )
 
