@@ -14,7 +14,7 @@ import pytest
 
 from brdffit import plots, spectral
 from brdffit.cli import plot as plot_command
-from brdffit.data.sources import Material
+from brdffit.data.material import Material
 from brdffit.errors import BrdffitError
 from brdffit.geometry import half_diff_to_io, half_vector
 from brdffit.models import REGISTRY

@@ -1,15 +1,16 @@
 """load_materials: files, directories, lists, synthetic delegation, and clear errors for unusable specs."""
 
 import shutil
-import sys
 import types
 
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from brdffit.data import sources
+from brdffit.data.material import Material
 from brdffit.data.merl import DIMS, MerlTable, write_merl
-from brdffit.data.sources import ACCEPTED, Material, load_materials
+from brdffit.data.sources import ACCEPTED, load_materials
 from brdffit.errors import DataError
 from brdffit.measure import measurement_set
 
@@ -77,15 +78,9 @@ def test_synthetic_specs_are_delegated(monkeypatch):
         calls.append(name)
         return [Material(f"syn-{name}", f"synthetic:{name}", "synthetic", lambda wi, wo: jnp.zeros(wi.shape))]
 
-    monkeypatch.setitem(sys.modules, "brdffit.data.synthetic", types.SimpleNamespace(load=load))
+    monkeypatch.setattr(sources, "synthetic", types.SimpleNamespace(load=load))
     out = load_materials(["synthetic:all", "synthetic:two-lobe"])
     assert calls == ["all", "two-lobe"] and [m.name for m in out] == ["syn-all", "syn-two-lobe"]
-
-
-def test_missing_synthetic_bank(monkeypatch):
-    monkeypatch.setitem(sys.modules, "brdffit.data.synthetic", None)  # import fails as if absent
-    with pytest.raises(DataError, match=r"synthetic:all: the synthetic bank .* is not available"):
-        load_materials("synthetic:all")
 
 
 @pytest.mark.parametrize(

@@ -1,9 +1,11 @@
 """Reflectance data readers (DESIGN.md §6).
 
+- `material`: `Material`, one reflectance target behind one interface (what every loader returns).
 - `merl`: MERL `.binary` tables (Matusik et al. 2003): read, write, bin lookups, export of a model.
 - `nbrdf`: neural BRDF networks in Keras HDF5 (Sztrajman et al. 2021), evaluated in JAX.
 - `published`: the per-material fits published by Ngan et al. 2005 (and Löw 2012, Bagher 2012) as `.fit` text.
-- `sources`: `Material` and `load_materials(specs)`, the one entry point the CLI uses for DATA arguments.
+- `synthetic`: the synthetic bank of targets built from models outside the fitted family.
+- `sources`: `load_materials(specs)`, the one entry point the CLI uses for DATA arguments.
 
 The project's shared data (`../shared/data` beside the repository root) is read in place, never copied.
 `shared_data_dir()` finds it; the environment variable `BRDFFIT_SHARED_DATA` overrides the location.

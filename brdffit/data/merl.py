@@ -27,6 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from brdffit.data.material import Material
 from brdffit.errors import DataError
 from brdffit.geometry import above, io_to_half_diff
 
@@ -278,8 +279,6 @@ def model_to_merl(model, params, name: str = "", chunks: int = 10) -> MerlTable:
 def merl_material(path):
     """A `Material` (kind "merl") for a MERL `.binary`. The header and size are checked now; the 35 MB table
     is read on first use (and shared by a small cache), so listing a directory of materials stays cheap."""
-    from brdffit.data.sources import Material
-
     path = Path(path)
     check_merl_header(path)
 

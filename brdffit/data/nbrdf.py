@@ -17,6 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from brdffit.data.material import Material
 from brdffit.errors import DataError
 from brdffit.geometry import above, io_to_half_diff
 
@@ -105,8 +106,6 @@ def nbrdf_eval(weights: NbrdfWeights, wi, wo):
 
 def nbrdf_material(path):
     """A `Material` (kind "nbrdf") for an NBRDF `.h5`; weights are read and checked now (a few kB)."""
-    from brdffit.data.sources import Material
-
     path = Path(path)
     weights = read_nbrdf(path)
 

@@ -1,4 +1,4 @@
-"""Materials: reflectance data of any source behind one interface, and `load_materials` for DATA arguments.
+"""`load_materials`: the `Material`s (`brdffit.data.material`) of DATA arguments, whatever their source.
 
 A DATA spec (DESIGN.md §8) is a MERL `.binary` (Matusik et al. 2003), an NBRDF `.h5` (Sztrajman et al. 2021),
 a directory (every `.binary` and `.h5` directly in it, sorted by name), or `synthetic:NAME` / `synthetic:all`
@@ -7,14 +7,14 @@ a directory (every `.binary` and `.h5` directly in it, sorted by name), or `synt
 
 from __future__ import annotations
 
-import importlib
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Sequence
 from os import PathLike
 from pathlib import Path
 
-import jax.numpy as jnp
-
+from brdffit.data import synthetic
+from brdffit.data.material import Material
+from brdffit.data.merl import merl_material
+from brdffit.data.nbrdf import nbrdf_material
 from brdffit.errors import DataError
 
 KINDS = ("merl", "nbrdf", "synthetic")
@@ -22,38 +22,11 @@ SUFFIXES = {".binary": "merl", ".h5": "nbrdf"}
 ACCEPTED = "a MERL .binary file, an NBRDF .h5 file, a directory of those, or synthetic:NAME / synthetic:all"
 
 
-@dataclass(frozen=True)
-class Material:
-    """One reflectance target.
-
-    evaluate: jax-traceable f(wi (..., 3), wo (..., 3)) -> (..., 3) float64 linear RGB in 1/sr, NaN where the
-        data has no valid value, 0 below the horizon.
-    sampler: optional f(mset) -> (N, 3) used by `sample` instead of evaluating at `mset.wi, mset.wo` — MERL
-        materials look up bins exactly through `mset.index`; a synthetic target may return pre-sampled values.
-    """
-
-    name: str
-    source: str
-    kind: str
-    evaluate: Callable
-    sampler: Callable | None = None
-
-    def sample(self, mset):
-        """Values (N, 3) on a measurement set (NaN in invalid bins)."""
-        if self.sampler is not None:
-            return jnp.asarray(self.sampler(mset))
-        return jnp.asarray(self.evaluate(mset.wi, mset.wo))
-
-
 def _from_file(path: Path, spec) -> Material:
     kind = SUFFIXES.get(path.suffix.lower())
     if kind == "merl":
-        from brdffit.data.merl import merl_material
-
         return merl_material(path)
     if kind == "nbrdf":
-        from brdffit.data.nbrdf import nbrdf_material
-
         return nbrdf_material(path)
     raise DataError(f"{spec}: unsupported file type {path.suffix or '(no suffix)'!r}; expected {ACCEPTED}")
 
@@ -62,12 +35,6 @@ def _synthetic(spec: str) -> list[Material]:
     name = spec.split(":", 1)[1].strip()
     if not name:
         raise DataError(f"{spec!r}: empty synthetic name; expected synthetic:NAME or synthetic:all")
-    try:
-        synthetic = importlib.import_module("brdffit.data.synthetic")
-    except ModuleNotFoundError as e:
-        if e.name != "brdffit.data.synthetic":
-            raise
-        raise DataError(f"{spec}: the synthetic bank (brdffit.data.synthetic) is not available") from None
     return list(synthetic.load(name))
 
 

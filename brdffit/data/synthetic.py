@@ -22,6 +22,7 @@ from urllib.parse import parse_qsl
 import jax
 import jax.numpy as jnp
 
+from brdffit.data.material import Material
 from brdffit.errors import DataError
 
 N_BINS = 90 * 90 * 180  # MERL table size; noise is drawn per MERL bin
@@ -229,8 +230,6 @@ def _parse(spec_name: str) -> tuple[str, float, int]:
 
 def load(spec_name: str):
     """Materials for `synthetic:<spec_name>` ('all' or a bank name, optionally '?noise=σ&seed=s')."""
-    from brdffit.data.sources import Material
-
     base, noise, seed = _parse(spec_name)
     if base == "all":
         chosen = names()

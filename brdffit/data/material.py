@@ -1,0 +1,36 @@
+"""`Material`: one reflectance target behind one interface, what every data loader returns.
+
+The loaders are `brdffit.data.merl.merl_material` (MERL `.binary`), `brdffit.data.nbrdf.nbrdf_material`
+(NBRDF `.h5`) and `brdffit.data.synthetic.load` (the synthetic bank); `brdffit.data.sources.load_materials`
+picks the loader for a DATA spec. This module imports nothing from the package, so every loader can use it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import jax.numpy as jnp
+
+
+@dataclass(frozen=True)
+class Material:
+    """One reflectance target.
+
+    evaluate: jax-traceable f(wi (..., 3), wo (..., 3)) -> (..., 3) float64 linear RGB in 1/sr, NaN where the
+        data has no valid value, 0 below the horizon.
+    sampler: optional f(mset) -> (N, 3) used by `sample` instead of evaluating at `mset.wi, mset.wo` — MERL
+        materials look up bins exactly through `mset.index`; a synthetic target may return pre-sampled values.
+    """
+
+    name: str
+    source: str
+    kind: str
+    evaluate: Callable
+    sampler: Callable | None = None
+
+    def sample(self, mset):
+        """Values (N, 3) on a measurement set (`brdffit.measure.MeasurementSet`; NaN in invalid bins)."""
+        if self.sampler is not None:
+            return jnp.asarray(self.sampler(mset))
+        return jnp.asarray(self.evaluate(mset.wi, mset.wo))
