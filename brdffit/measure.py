@@ -21,7 +21,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from brdffit.data.merl import N_PD, N_TD, N_TH, bin_centre_angles, flat_index, half_diff_to_io_np
+from brdffit.merl_grid import N_PD, N_TD, N_TH, bin_centre_angles, bin_widths, flat_index, half_diff_to_io_np
 
 Array = jax.Array
 
@@ -60,21 +60,15 @@ def _groups(n: int, s: int):
 
 def axis_weights():
     """Separable per-axis weight factors of the full grid (numpy): θh (90,), θd (90,), φd (180,)."""
-    theta_h, theta_d, phi_d = bin_centre_angles()
-    i = np.arange(N_TH)
-    d_theta_h = ((i + 1) ** 2 - i**2) / N_TH**2 * (np.pi / 2)
-    w_h = np.sin(theta_h) * d_theta_h
-    w_d = np.sin(theta_d) * np.cos(theta_d) * (np.pi / 180)
-    w_p = np.full(N_PD, np.pi / 180)
-    return w_h, w_d, w_p
+    theta_h, theta_d, _ = bin_centre_angles()
+    d_theta_h, d_theta_d, d_phi_d = bin_widths()
+    return np.sin(theta_h) * d_theta_h, np.sin(theta_d) * np.cos(theta_d) * d_theta_d, d_phi_d
 
 
 def _in_cut(theta_h, theta_d, phi_d, cos_max):
-    """cos θi > cos_max and cos θo > cos_max, computed exactly as `half_diff_to_io_np` computes them."""
-    st, ct = np.sin(theta_h), np.cos(theta_h)
-    dx, dz = np.sin(theta_d) * np.cos(phi_d), np.cos(theta_d)
-    z_i = -st * dx + ct * dz
-    return (z_i > cos_max) & (2.0 * dz * ct - z_i > cos_max)
+    """cos θi > cos_max and cos θo > cos_max at bin centres (broadcasting angles, φh = 0)."""
+    wi, wo = half_diff_to_io_np(theta_h, theta_d, phi_d)
+    return (wi[..., 2] > cos_max) & (wo[..., 2] > cos_max)
 
 
 @functools.lru_cache(maxsize=16)

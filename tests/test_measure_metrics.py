@@ -8,7 +8,6 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from brdffit.data.merl import flat_index, half_diff_to_io_np
 from brdffit.geometry import half_diff_to_io
 from brdffit.measure import (
     MeasurementSet,
@@ -18,6 +17,7 @@ from brdffit.measure import (
     solid_angle_product,
     standard_set,
 )
+from brdffit.merl_grid import flat_index, half_diff_to_io_np
 from brdffit.metrics import METRICS, low_e2, ngan_error, relative_l2, valid_mask
 
 TOTAL = (2 * np.pi * (1 - np.cos(np.deg2rad(80.0)))) ** 2  # the (ωi, ωo) measure of θi, θo < 80°

@@ -7,16 +7,10 @@ import numpy as np
 import pytest
 
 from brdffit.data.merl import (
-    DIMS,
     FILE_BYTES,
-    N_BINS,
     SCALE,
     SHAPE,
     MerlTable,
-    bin_centre_angles,
-    bin_index,
-    bin_index_angles,
-    flat_index,
     lookup,
     merl_material,
     model_to_merl,
@@ -26,6 +20,7 @@ from brdffit.data.merl import (
 from brdffit.errors import DataError
 from brdffit.geometry import half_diff_to_io
 from brdffit.measure import measurement_set
+from brdffit.merl_grid import DIMS, N_BINS, bin_centre_angles, bin_index, bin_index_angles, flat_index
 from brdffit.metrics import ngan_error
 from brdffit.models.base import KD, Model, Param
 

@@ -9,10 +9,11 @@ import pytest
 
 from brdffit.data import sources
 from brdffit.data.material import Material
-from brdffit.data.merl import DIMS, MerlTable, write_merl
+from brdffit.data.merl import MerlTable, write_merl
 from brdffit.data.sources import ACCEPTED, load_materials
 from brdffit.errors import DataError
 from brdffit.measure import measurement_set
+from brdffit.merl_grid import DIMS
 
 
 @pytest.fixture(scope="module")

@@ -4,9 +4,9 @@ File format (DESIGN.md §6): three little-endian int32 dims (90, 90, 180) = (θh
 little-endian float64 values, all R, then all G, then all B, flat index `phi_d + 180·(theta_d + 90·theta_h)`.
 Physical values (1/sr) are the file's numbers times 1/1500, 1.15/1500, 1.66/1500 for R, G, B.
 
-Bins (the inverse of the lookup): θh bin i covers sqrt(θh/(π/2))·90 ∈ [i, i+1) (finer near the specular
-peak), θd bin j covers θd/(π/2)·90 ∈ [j, j+1), φd bin k covers φd/π·180 ∈ [k, k+1) after folding φd into
-[0, π) by reciprocity (swapping wi and wo adds π to φd). Indices are clamped into range.
+Bins: the grid geometry (bin counts, centres, the flat index, the bin of a direction pair, φd folded into
+[0, π) by reciprocity, indices clamped) lives in `brdffit.merl_grid`; this module reads, writes and looks up
+tables on it.
 
 Invalid bins: a bin is invalid when any channel is negative (MERL's mark for an unmeasured bin) or not finite
 (NaN, ±inf: treated the same way, never propagated). A `MerlTable` keeps the file's numbers exactly as they
@@ -29,11 +29,9 @@ import numpy as np
 
 from brdffit.data.material import Material
 from brdffit.errors import DataError
-from brdffit.geometry import above, io_to_half_diff
+from brdffit.geometry import above
+from brdffit.merl_grid import DIMS, N_BINS, N_PD, N_TD, N_TH, bin_centre_directions, bin_index
 
-N_TH, N_TD, N_PD = 90, 90, 180
-DIMS = (N_TH, N_TD, N_PD)
-N_BINS = N_TH * N_TD * N_PD
 SHAPE = (3, N_TH, N_TD, N_PD)
 HEADER_BYTES = 12
 FILE_BYTES = HEADER_BYTES + 3 * N_BINS * 8
@@ -45,55 +43,6 @@ _EXPECTED = (
     f"a MERL .binary file: 12-byte header of three little-endian int32 dims {DIMS}, "
     f"then 3x{N_BINS} float64 values ({FILE_BYTES} bytes in all)"
 )
-
-
-# --------------------------------------------------------------------------------------------- bin geometry
-def bin_centre_angles():
-    """Bin-centre angles of the three axes (numpy float64): θh (90,), θd (90,), φd (180,) (DESIGN.md §5)."""
-    i = np.arange(N_TH)
-    theta_h = ((i + 0.5) / N_TH) ** 2 * (np.pi / 2)
-    theta_d = (np.arange(N_TD) + 0.5) / N_TD * (np.pi / 2)
-    phi_d = (np.arange(N_PD) + 0.5) / N_PD * np.pi
-    return theta_h, theta_d, phi_d
-
-
-def half_diff_to_io_np(theta_h, theta_d, phi_d):
-    """`geometry.half_diff_to_io` at φh = 0, in numpy for building large grids fast (tested against it):
-    wi = R_y(θh) d(θd, φd), wo = 2 (wi·h) h − wi with wi·h = cos θd."""
-    st, ct = np.sin(theta_h), np.cos(theta_h)
-    dx, dy, dz = np.sin(theta_d) * np.cos(phi_d), np.sin(theta_d) * np.sin(phi_d), np.cos(theta_d)
-    wi = np.stack([ct * dx + st * dz, dy, -st * dx + ct * dz], axis=-1)
-    h = np.stack([st, np.zeros_like(st), ct], axis=-1)
-    wo = 2.0 * dz[..., None] * h - wi
-    return wi, wo
-
-
-def _bins_from_angles(theta_h, theta_d, phi_d):
-    xp = jnp if any(isinstance(a, jax.Array) for a in (theta_h, theta_d, phi_d)) else np
-    ih = xp.floor(xp.sqrt(xp.clip(theta_h, 0.0, None) / (np.pi / 2)) * N_TH)
-    jd = xp.floor(theta_d / (np.pi / 2) * N_TD)
-    kp = xp.floor(xp.mod(phi_d, np.pi) / np.pi * N_PD)  # mod π: the reciprocity fold into [0, π)
-    ih = xp.clip(ih, 0, N_TH - 1).astype(xp.int64)
-    jd = xp.clip(jd, 0, N_TD - 1).astype(xp.int64)
-    kp = xp.clip(kp, 0, N_PD - 1).astype(xp.int64)
-    return ih, jd, kp
-
-
-def flat_index(ih, jd, kp):
-    """Flat MERL index of bin (θh bin, θd bin, φd bin): kp + 180·(jd + 90·ih)."""
-    return kp + N_PD * (jd + N_TD * ih)
-
-
-def bin_index_angles(theta_h, theta_d, phi_d):
-    """Flat MERL bin index (int64) of half/difference angles (DESIGN.md §6 lookup, φd folded, clamped)."""
-    return flat_index(*_bins_from_angles(theta_h, theta_d, phi_d))
-
-
-@jax.jit
-def bin_index(wi, wo):
-    """Flat MERL bin index (int64, shape (...)) of direction pairs (..., 3), via Rusinkiewicz coordinates."""
-    theta_h, _, theta_d, phi_d = io_to_half_diff(wi, wo)
-    return bin_index_angles(theta_h, theta_d, phi_d)
 
 
 # ------------------------------------------------------------------------------------------------ the table
@@ -242,13 +191,6 @@ def write_merl(path, table) -> Path:
 
 
 # ------------------------------------------------------------------------------------------- model export
-def _grid_directions():
-    """All 90·90·180 bin centres as (wi, wo) (flat MERL order, φh = 0) and the above-horizon mask."""
-    th, td, pd = (a.ravel() for a in np.meshgrid(*bin_centre_angles(), indexing="ij"))
-    wi, wo = half_diff_to_io_np(th, td, pd)
-    return wi, wo, (wi[:, 2] > 0) & (wo[:, 2] > 0)
-
-
 def model_to_merl(model, params, name: str = "", chunks: int = 10) -> MerlTable:
     """Resample a model at every bin centre (φh = 0) into a MERL table, so a fit can be exported as `.binary`.
 
@@ -256,7 +198,8 @@ def model_to_merl(model, params, name: str = "", chunks: int = 10) -> MerlTable:
     the horizon, or where the model is not finite, are stored as invalid (-1 in the file, MERL's mark).
     """
     params = model.params_from(params)
-    wi, wo, ok = _grid_directions()
+    wi, wo = bin_centre_directions()
+    ok = (wi[:, 2] > 0) & (wo[:, 2] > 0)
     ev = jax.jit(model.eval)
     step = -(-N_BINS // chunks)
     # a few equal chunks (bounded memory); the last one is padded so there is a single compilation

@@ -24,8 +24,7 @@ import jax.numpy as jnp
 
 from brdffit.data.material import Material
 from brdffit.errors import DataError
-
-N_BINS = 90 * 90 * 180  # MERL table size; noise is drawn per MERL bin
+from brdffit.merl_grid import N_BINS  # noise is drawn per MERL bin
 
 
 @dataclass(frozen=True)
