@@ -43,9 +43,9 @@ def brdffit_render(size: int, spp: int, repeat: int):
     from brdffit.render.trace import Renderer
 
     model = make_microfacet("ggx", "smith-separable", "conductor", name="bench-ggx-conductor")
-    mat = from_model(model, {"alpha": ALPHA, "eta": list(ETA), "k": list(K), "ks": [1.0, 1.0, 1.0]})
+    surface = from_model(model, {"alpha": ALPHA, "eta": list(ETA), "k": list(K), "ks": [1.0, 1.0, 1.0]})
     scene = Scene(
-        [Sphere((0.0, 0.0, 0.0), 1.0, mat)], [PointLight(LIGHT_POS, LIGHT_I)], environment.constant(ENV)
+        [Sphere((0.0, 0.0, 0.0), 1.0, surface)], [PointLight(LIGHT_POS, LIGHT_I)], environment.constant(ENV)
     )
     cam = PerspectiveCamera.look_at(EYE, (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), FOV)
     r = Renderer(scene, cam, size, size, spp_per_pass=min(spp, 4))

@@ -90,9 +90,9 @@ def test_glossy_furnace_matches_the_model_albedo():
     from brdffit.models.microfacet import make_microfacet
 
     model = make_microfacet("ggx", "smith-correlated", "none", name="test-ggx-nofresnel")
-    mat = from_model(model, {"alpha": 0.3, "ks": [1.0, 1.0, 1.0]})
+    surface = from_model(model, {"alpha": 0.3, "ks": [1.0, 1.0, 1.0]})
     cam = PerspectiveCamera.look_at((0.0, 0.0, 4.0), (0.0, 0.0, 0.0), (0.0, 1.0, 0.0), 32.0)
-    scene = Scene([Sphere((0.0, 0.0, 0.0), 1.0, mat)], [], envs.constant(1.0), show_environment=False)
+    scene = Scene([Sphere((0.0, 0.0, 0.0), 1.0, surface)], [], envs.constant(1.0), show_environment=False)
     img = Renderer(scene, cam, 16, jitter=False).render(128)[..., 0]
     centre = img[7:9, 7:9].mean()  # near normal incidence
     # directional albedo at normal incidence by quadrature
@@ -101,7 +101,7 @@ def test_glossy_furnace_matches_the_model_albedo():
     t, p = np.meshgrid(th, ph, indexing="ij")
     wi = np.stack([np.sin(t) * np.cos(p), np.sin(t) * np.sin(p), np.cos(t)], -1).reshape(-1, 3)
     wo = np.broadcast_to([0.0, 0.0, 1.0], wi.shape)
-    f = np.asarray(mat.brdf(jnp.asarray(wi, jnp.float32), jnp.asarray(wo, jnp.float32)))[:, 0]
+    f = np.asarray(surface.brdf(jnp.asarray(wi, jnp.float32), jnp.asarray(wo, jnp.float32)))[:, 0]
     albedo = np.sum(f * wi[:, 2] * np.sin(t.ravel())) * (np.pi / 2 / 1000) * (2 * np.pi / 100)
     assert abs(centre / albedo - 1.0) < 0.03
 
@@ -126,11 +126,11 @@ def test_models_evaluate_the_same_on_scalars():
         "ggx",
         "beckmann",
     ):
-        mat = from_model(REGISTRY[name])
-        a = np.asarray(mat.brdf(jnp.asarray(wi), jnp.asarray(wo)))
-        b = np.asarray(scalarize(mat.brdf, V.of(jnp.asarray(wi)), V.of(jnp.asarray(wo))).array())
+        surface = from_model(REGISTRY[name])
+        a = np.asarray(surface.brdf(jnp.asarray(wi), jnp.asarray(wo)))
+        b = np.asarray(scalarize(surface.brdf, V.of(jnp.asarray(wi)), V.of(jnp.asarray(wo))).array())
         np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-7, err_msg=name)
-        assert mat.lobe_alpha > 0
+        assert surface.lobe_alpha > 0
 
 
 def test_sky_light_sampling_density_integrates_to_one():

@@ -104,19 +104,12 @@ def _fit(material, model: str):
 
 def _run_grid(args) -> int:
     from brdffit.data.sources import load_materials
-    from brdffit.render import compare, image
-    from brdffit.render.scene import _import_models, from_measured, from_result
-
-    _import_models()
     from brdffit.models import get_model
+    from brdffit.render import compare, image
+    from brdffit.render.scene import from_measured, from_result
 
-    for name in args.model:  # fail early on an unknown model (one clear line)
-        if name.startswith("microfacet:"):
-            from brdffit.models.microfacet import microfacet_from_name
-
-            microfacet_from_name(name)
-        else:
-            get_model(name)
+    for name in args.model:  # fail early on an unknown model (one clear line; 'microfacet:...' names included)
+        get_model(name)
     materials = load_materials(args.data)
     if not materials:
         raise RenderError(f"{args.data}: no materials found")

@@ -4,7 +4,7 @@ Whitted 1980; PBRT 3rd ed.).
 - `camera`: PerspectiveCamera, OrthographicCamera (e, u, v, w; rays P(t) = e + t r).
 - `intersect`: sphere (Haines et al. 2019), plane, watertight triangle (Woop, Benthin & Wald 2013), closest
   hit, the Wächter & Binder 2019 spawn offset.
-- `scene`: materials (registry model, fitted result, measured data, mirror, conductor, glass, checker),
+- `scene`: surfaces (`Surface`: registry model, fitted result, measured data, mirror, conductor, glass, checker),
   point/directional lights, spheres, planes, meshes, presets (`sphere_scene`, `glass_metal_scene`).
 - `environment`: procedural HDR environments (constant, sky + sun, studio) with light sampling.
 - `trace`: `Renderer` / `render` — direct light with shadow rays, Fresnel-weighted reflection/refraction to a
@@ -15,13 +15,13 @@ Whitted 1980; PBRT 3rd ed.).
 from brdffit.render.camera import OrthographicCamera, PerspectiveCamera  # noqa: F401
 from brdffit.render.scene import (  # noqa: F401
     DirectionalLight,
-    Material,
     Mesh,
     Plane,
     PointLight,
     RenderError,
     Scene,
     Sphere,
+    Surface,
     checker,
     conductor,
     from_function,

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from brdffit.render import image
-from brdffit.render.scene import Material, sphere_camera, sphere_scene
+from brdffit.render.scene import Surface, sphere_camera, sphere_scene
 from brdffit.render.trace import Renderer, Settings
 
 
@@ -53,10 +53,10 @@ def sphere_mask(size: int) -> np.ndarray:
 
 
 def render_sphere(
-    material: Material, lighting: str = "sun", size: int = 256, spp: int = 64, **settings
+    surface: Surface, lighting: str = "sun", size: int = 256, spp: int = 64, **settings
 ) -> np.ndarray:
-    """HDR render (size, size, 3) of the unit sphere in `material` under a lighting preset."""
-    r = Renderer(sphere_scene(material, lighting), sphere_camera(), size, size, Settings(**settings))
+    """HDR render (size, size, 3) of the unit sphere with `surface` under a lighting preset."""
+    r = Renderer(sphere_scene(surface, lighting), sphere_camera(), size, size, Settings(**settings))
     return r.render(spp)
 
 

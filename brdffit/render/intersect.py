@@ -188,28 +188,29 @@ def intersect_triangles(o, d, v0, v1, v2, t_min=0.0):
 
 
 class Geometry(NamedTuple):
-    """Scene primitives as float32 arrays (any of them may be empty) and a material index per primitive."""
+    """Scene primitives as float32 arrays (any of them may be empty) and a surface index per primitive (into
+    `Scene.surfaces`)."""
 
     sphere_center: np.ndarray  # (S, 3)
     sphere_radius: np.ndarray  # (S,)
-    sphere_mat: np.ndarray  # (S,) int32
+    sphere_surface: np.ndarray  # (S,) int32
     plane_point: np.ndarray  # (P, 3)
     plane_normal: np.ndarray  # (P, 3)
-    plane_mat: np.ndarray  # (P,)
+    plane_surface: np.ndarray  # (P,)
     tri_v0: np.ndarray  # (T, 3)
     tri_v1: np.ndarray
     tri_v2: np.ndarray
-    tri_mat: np.ndarray  # (T,)
+    tri_surface: np.ndarray  # (T,)
 
 
 class Hit(NamedTuple):
     """Closest hit of one ray: t (+inf on a miss), point p (re-derived on the primitive), unit geometric
-    normal n (outward for spheres, as given for planes, (v1−v0)×(v2−v0) for triangles), material index."""
+    normal n (outward for spheres, as given for planes, (v1−v0)×(v2−v0) for triangles), surface index."""
 
     t: Any
     p: V
     n: V
-    mat: Any
+    surface: Any
 
     @property
     def valid(self):
@@ -227,7 +228,7 @@ def closest_hit(geom: Geometry, o: V, d: V, t_min=0.0) -> Hit:
     t = F32(INF)
     p = V.const(0.0)
     n = V.const((0.0, 0.0, 1.0))
-    mat = jnp.int32(0)
+    surface = jnp.int32(0)
     if len(geom.sphere_radius):
         center, radius = V.const(0.0), F32(1.0)
         for i in range(len(geom.sphere_radius)):
@@ -238,10 +239,10 @@ def closest_hit(geom: Geometry, o: V, d: V, t_min=0.0) -> Hit:
             t = jnp.where(closer, ti, t)
             center = vec.where(closer, c, center)
             radius = jnp.where(closer, r, radius)
-            mat = jnp.where(closer, jnp.int32(geom.sphere_mat[i]), mat)
+            surface = jnp.where(closer, jnp.int32(geom.sphere_surface[i]), surface)
         n = vec.normalize(o + d * t - center)
         p = center + n * radius
-    for i in range(len(geom.plane_mat)):
+    for i in range(len(geom.plane_surface)):
         p0 = V.const(geom.plane_point[i])
         pn = V.const(geom.plane_normal[i])
         ti = plane_t(o, d, p0, pn, t_min)
@@ -251,8 +252,8 @@ def closest_hit(geom: Geometry, o: V, d: V, t_min=0.0) -> Hit:
         ph = ph - pn * vec.dot(ph - p0, pn)
         p = vec.where(closer, ph, p)
         n = vec.where(closer, pn, n)
-        mat = jnp.where(closer, jnp.int32(geom.plane_mat[i]), mat)
-    if len(geom.tri_mat):
+        surface = jnp.where(closer, jnp.int32(geom.plane_surface[i]), surface)
+    if len(geom.tri_surface):
         v0, v1, v2 = _tri_arrays(geom)
         ts, b0, b1, b2 = triangles_t(o, d, v0, v1, v2, t_min)
         j = jnp.argmin(ts)
@@ -264,8 +265,8 @@ def closest_hit(geom: Geometry, o: V, d: V, t_min=0.0) -> Hit:
         nt = vec.normalize(vec.cross(a1 - a0, a2 - a0))
         p = vec.where(closer, ph, p)
         n = vec.where(closer, nt, n)
-        mat = jnp.where(closer, jnp.asarray(geom.tri_mat, jnp.int32)[j], mat)
-    return Hit(t, p, n, mat)
+        surface = jnp.where(closer, jnp.asarray(geom.tri_surface, jnp.int32)[j], surface)
+    return Hit(t, p, n, surface)
 
 
 def hit_distance(geom: Geometry, o: V, d: V, t_min=0.0):
@@ -273,8 +274,8 @@ def hit_distance(geom: Geometry, o: V, d: V, t_min=0.0):
     t = F32(INF)
     for i in range(len(geom.sphere_radius)):
         t = jnp.minimum(t, sphere_t(o, d, V.const(geom.sphere_center[i]), F32(geom.sphere_radius[i]), t_min))
-    for i in range(len(geom.plane_mat)):
+    for i in range(len(geom.plane_surface)):
         t = jnp.minimum(t, plane_t(o, d, V.const(geom.plane_point[i]), V.const(geom.plane_normal[i]), t_min))
-    if len(geom.tri_mat):
+    if len(geom.tri_surface):
         t = jnp.minimum(t, jnp.min(triangles_t(o, d, *_tri_arrays(geom), t_min)[0]))
     return t

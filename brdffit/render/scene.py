@@ -1,16 +1,16 @@
-"""Scenes: materials, lights, objects, and the preset scenes of `brdffit render`.
+"""Scenes: surfaces, lights, objects, and the preset scenes of `brdffit render`.
 
-Materials (`Material`):
-- a BRDF material: any callable f(wi, wo) -> (..., 3) in the local shading frame (normal +z, DESIGN.md §3),
+Surfaces (`Surface`, how the tracer shades an object):
+- a BRDF surface: any callable f(wi, wo) -> (..., 3) in the local shading frame (normal +z, DESIGN.md §3),
   optionally multiplied by a texture of the world position — a registry model with params
   (`from_model`), a fitted result (`from_result`, a results.jsonl line), or measured data evaluated
-  directly (`from_measured`, a `brdffit.data.sources.Material`; NaN, invalid data, shades as 0);
-- a delta (specular) material, traced Whitted-style (Whitted 1980; Shirley & Marschner §4.8, §13.1):
+  directly (`from_measured`, a `brdffit.data.material.Material`; NaN, invalid data, shades as 0);
+- a delta (specular) surface, traced Whitted-style (Whitted 1980; Shirley & Marschner §4.8, §13.1):
   `mirror` (constant reflectance), `conductor` (exact n + ik Fresnel), `glass` (dielectric: Fresnel-weighted
   reflection and refraction, total internal reflection).
 
 BRDF importance sampling of an arbitrary model (documented choice): a GGX lobe around the mirror direction
-(visible-normal sampling, Heitz 2018) whose roughness α is *matched* to the material —
+(visible-normal sampling, Heitz 2018) whose roughness α is *matched* to the surface —
 from its parameters where the model has one (`alpha`, `m`; α = √(2/(n+2)) for a Phong-type exponent n,
 Walter et al. 2007 §5.2), else estimated from the BRDF itself (`estimate_lobe_alpha`: the half-width at half
 maximum of its specular peak on the θd = 0 slice, inverted through the GGX NDF). That proposal is always
@@ -75,8 +75,9 @@ def _f32_faithful(fn: Callable) -> bool:
 
 
 @dataclass(frozen=True, eq=False)
-class Material:
-    """A surface: `kind` is "brdf" (`brdf` callable, times `texture(p)` if given) or a delta material."""
+class Surface:
+    """How the tracer shades an object: `kind` is "brdf" (`brdf` callable, times `texture(p)` if given) or a
+    delta surface ("mirror", "conductor", "dielectric")."""
 
     name: str = ""
     kind: str = "brdf"
@@ -90,9 +91,9 @@ class Material:
 
     def __post_init__(self):
         if self.kind not in KINDS:
-            raise RenderError(f"unknown material kind {self.kind!r}; expected one of {', '.join(KINDS)}")
+            raise RenderError(f"unknown surface kind {self.kind!r}; expected one of {', '.join(KINDS)}")
         if self.kind == "brdf" and self.brdf is None:
-            raise RenderError(f"material {self.name!r}: a brdf material needs a brdf callable")
+            raise RenderError(f"surface {self.name!r}: a brdf surface needs a brdf callable")
         # replay on separate x, y, z scalars where possible (see brdffit.render.scalarize)
         object.__setattr__(self, "_scalar_brdf", self.brdf is not None and scalarizable(self.brdf, 2))
         object.__setattr__(self, "_scalar_tex", self.texture is not None and scalarizable(self.texture, 1))
@@ -119,11 +120,11 @@ class Material:
         return f
 
 
-# ---------------------------------------------------------------- material factories
+# ---------------------------------------------------------------- surface factories
 
 
-def from_function(fn: Callable, name: str = "", lobe_alpha: float | None = None, texture=None) -> Material:
-    """A BRDF material from any f(wi, wo) -> (..., 3) (local frame). jax-traceable functions run inside
+def from_function(fn: Callable, name: str = "", lobe_alpha: float | None = None, texture=None) -> Surface:
+    """A BRDF surface from any f(wi, wo) -> (..., 3) (local frame). jax-traceable functions run inside
     the compiled renderer; others (e.g. NumPy code) are called back on the host via `jax.pure_callback`."""
     wi = jax.ShapeDtypeStruct((4, 3), F32)
     try:
@@ -143,10 +144,10 @@ def from_function(fn: Callable, name: str = "", lobe_alpha: float | None = None,
         safe = _safe(fn, x64=True)
     if lobe_alpha is None:
         lobe_alpha = estimate_lobe_alpha(safe)
-    return Material(name=name, kind="brdf", brdf=safe, texture=texture, lobe_alpha=float(lobe_alpha))
+    return Surface(name=name, kind="brdf", brdf=safe, texture=texture, lobe_alpha=float(lobe_alpha))
 
 
-def lambert(albedo=0.8, name: str = "lambert") -> Material:
+def lambert(albedo=0.8, name: str = "lambert") -> Surface:
     """Ideal diffuse f = ρ/π (upper hemisphere only)."""
     rho = jnp.asarray(_rgb(albedo), F32)
 
@@ -154,10 +155,10 @@ def lambert(albedo=0.8, name: str = "lambert") -> Material:
         up = (wi[..., 2] > 0) & (wo[..., 2] > 0)
         return jnp.where(up[..., None], rho / jnp.pi, 0.0)
 
-    return Material(name=name, kind="brdf", brdf=f, lobe_alpha=1.0)
+    return Surface(name=name, kind="brdf", brdf=f, lobe_alpha=1.0)
 
 
-def checker(albedo_a=(0.85, 0.85, 0.85), albedo_b=(0.12, 0.12, 0.12), scale=1.0, name="checker") -> Material:
+def checker(albedo_a=(0.85, 0.85, 0.85), albedo_b=(0.12, 0.12, 0.12), scale=1.0, name="checker") -> Surface:
     """Lambertian ground with a checkerboard albedo in world x, z (squares of side `scale`)."""
     a = jnp.asarray(_rgb(albedo_a), F32)
     b = jnp.asarray(_rgb(albedo_b), F32)
@@ -168,20 +169,20 @@ def checker(albedo_a=(0.85, 0.85, 0.85), albedo_b=(0.12, 0.12, 0.12), scale=1.0,
         return jnp.where(odd[..., None], b, a)
 
     base = lambert(1.0)
-    return Material(name=name, kind="brdf", brdf=base.brdf, texture=tex, lobe_alpha=1.0)
+    return Surface(name=name, kind="brdf", brdf=base.brdf, texture=tex, lobe_alpha=1.0)
 
 
-def mirror(reflectance=1.0, name="mirror") -> Material:
-    return Material(name=name, kind="mirror", reflectance=_rgb(reflectance))
+def mirror(reflectance=1.0, name="mirror") -> Surface:
+    return Surface(name=name, kind="mirror", reflectance=_rgb(reflectance))
 
 
-def conductor(eta=(0.2, 0.45, 1.5), k=(3.6, 2.4, 1.9), name="metal") -> Material:
+def conductor(eta=(0.2, 0.45, 1.5), k=(3.6, 2.4, 1.9), name="metal") -> Surface:
     """Smooth metal with exact conductor Fresnel (default: roughly gold in linear sRGB)."""
-    return Material(name=name, kind="conductor", eta=_rgb(eta), k=_rgb(k))
+    return Surface(name=name, kind="conductor", eta=_rgb(eta), k=_rgb(k))
 
 
-def glass(ior=1.5, name="glass") -> Material:
-    return Material(name=name, kind="dielectric", ior=float(ior))
+def glass(ior=1.5, name="glass") -> Surface:
+    return Surface(name=name, kind="dielectric", ior=float(ior))
 
 
 def _matched_alpha(model, params: dict) -> float | None:
@@ -196,18 +197,12 @@ def _matched_alpha(model, params: dict) -> float | None:
     return None
 
 
-def from_model(model, params: dict | None = None, name: str | None = None) -> Material:
+def from_model(model, params: dict | None = None, name: str | None = None) -> Surface:
     """A registry model (name or `Model`) with params (a dict of numbers/lists; missing → defaults)."""
-    from brdffit.models import get_model
+    from brdffit.models import get_model  # importing brdffit.models registers every model family
 
     if isinstance(model, str):
-        _import_models()
-        if model.startswith("microfacet:"):
-            from brdffit.models.microfacet import microfacet_from_name
-
-            model = microfacet_from_name(model)
-        else:
-            model = get_model(model)
+        model = get_model(model)  # 'microfacet:NDF:G:F' names included
     p = model.params_from(params or {})
     p32 = {k: jnp.asarray(v, F32) for k, v in p.items()}
 
@@ -218,8 +213,8 @@ def from_model(model, params: dict | None = None, name: str | None = None) -> Ma
     return from_function(f, name=name or model.name, lobe_alpha=alpha)
 
 
-def from_result(line: dict, name: str | None = None) -> Material:
-    """A material from one results.jsonl record (keys material, model, params, ...)."""
+def from_result(line: dict, name: str | None = None) -> Surface:
+    """A BRDF surface from one results.jsonl record (keys material, model, params, ...)."""
     try:
         model, params = line["model"], line["params"]
     except (KeyError, TypeError):
@@ -229,21 +224,10 @@ def from_result(line: dict, name: str | None = None) -> Material:
     return from_model(model, params, name=name or f"{model}")
 
 
-def from_measured(material, name: str | None = None) -> Material:
-    """Measured data (`brdffit.data.sources.Material`) evaluated directly; NaN (invalid) shades as 0."""
+def from_measured(material, name: str | None = None) -> Surface:
+    """A BRDF surface of measured data (a `brdffit.data.material.Material`) evaluated directly; NaN (invalid)
+    shades as 0."""
     return from_function(material.evaluate, name=name or material.name)
-
-
-def _import_models():
-    """Register every model family that exists so far (other modules may still be in the making)."""
-    import importlib
-
-    for mod in ("brdffit.models.classic", "brdffit.models.microfacet", "brdffit.models.he"):
-        try:
-            importlib.import_module(mod)
-        except ModuleNotFoundError as e:
-            if e.name != mod:
-                raise
 
 
 def estimate_lobe_alpha(brdf: Callable) -> float:
@@ -296,14 +280,14 @@ class DirectionalLight:
 class Sphere:
     center: tuple
     radius: float
-    material: Material
+    surface: Surface
 
 
 @dataclass(frozen=True, eq=False)
 class Plane:
     point: tuple
     normal: tuple
-    material: Material
+    surface: Surface
 
 
 @dataclass(frozen=True, eq=False)
@@ -312,16 +296,16 @@ class Mesh:
 
     vertices: np.ndarray
     faces: np.ndarray
-    material: Material
+    surface: Surface
 
 
-def quad(corner, edge1, edge2, material: Material) -> Mesh:
+def quad(corner, edge1, edge2, surface: Surface) -> Mesh:
     """A parallelogram as two triangles sharing the diagonal corner → corner + edge1 + edge2."""
     c = np.asarray(corner, np.float64)
     e1 = np.asarray(edge1, np.float64)
     e2 = np.asarray(edge2, np.float64)
     v = np.stack([c, c + e1, c + e1 + e2, c + e2])
-    return Mesh(v, np.array([[0, 1, 2], [0, 2, 3]]), material)
+    return Mesh(v, np.array([[0, 1, 2], [0, 2, 3]]), surface)
 
 
 @dataclass(frozen=True, eq=False)
@@ -334,34 +318,34 @@ class Scene:
     environment: Environment | None = None
     background: tuple = (0.0, 0.0, 0.0)
     show_environment: bool = True
-    materials: tuple = field(init=False, default=())
+    surfaces: tuple = field(init=False, default=())  # distinct surfaces; primitives index into it
     geometry: Geometry = field(init=False, default=None)
 
     def __post_init__(self):
-        mats: list[Material] = []
+        surfaces: list[Surface] = []
 
-        def mid(m: Material) -> int:
-            for i, x in enumerate(mats):
+        def sid(m: Surface) -> int:
+            for i, x in enumerate(surfaces):
                 if x is m:
                     return i
-            mats.append(m)
-            return len(mats) - 1
+            surfaces.append(m)
+            return len(surfaces) - 1
 
         sc, sr, sm, pp, pn, pm, t0, t1, t2, tm = ([] for _ in range(10))
         for ob in self.objects:
             if isinstance(ob, Sphere):
                 sc.append(ob.center)
                 sr.append(ob.radius)
-                sm.append(mid(ob.material))
+                sm.append(sid(ob.surface))
             elif isinstance(ob, Plane):
                 n = np.asarray(ob.normal, np.float64)
                 pp.append(ob.point)
                 pn.append(n / np.linalg.norm(n))
-                pm.append(mid(ob.material))
+                pm.append(sid(ob.surface))
             elif isinstance(ob, Mesh):
                 v = np.asarray(ob.vertices, np.float64)
                 f = np.asarray(ob.faces, np.int64)
-                i = mid(ob.material)
+                i = sid(ob.surface)
                 for a, b, c in f:
                     t0.append(v[a])
                     t1.append(v[b])
@@ -369,7 +353,7 @@ class Scene:
                     tm.append(i)
             else:
                 raise RenderError(f"unknown scene object {type(ob).__name__}")
-        if not mats:
+        if not surfaces:
             raise RenderError("the scene has no objects")
 
         def arr(x, shape):
@@ -387,7 +371,7 @@ class Scene:
             arr(t2, (-1, 3)),
             np.asarray(tm, np.int32),
         )
-        object.__setattr__(self, "materials", tuple(mats))
+        object.__setattr__(self, "surfaces", tuple(surfaces))
         object.__setattr__(self, "geometry", geom)
         object.__setattr__(self, "background", _rgb(self.background))
 
@@ -411,10 +395,10 @@ def lighting(name: str):
     raise RenderError(f"unknown lighting {name!r}; expected one of {', '.join(LIGHTINGS)}")
 
 
-def sphere_scene(material: Material, lighting_name: str = "sun", background=(0.0, 0.0, 0.0)) -> Scene:
+def sphere_scene(surface: Surface, lighting_name: str = "sun", background=(0.0, 0.0, 0.0)) -> Scene:
     """A unit sphere at the origin under a lighting preset (the sphere-grid scene)."""
     lights, env = lighting(lighting_name)
-    return Scene([Sphere((0.0, 0.0, 0.0), 1.0, material)], lights, env, background=background)
+    return Scene([Sphere((0.0, 0.0, 0.0), 1.0, surface)], lights, env, background=background)
 
 
 def sphere_camera(fov_deg: float = 30.0):

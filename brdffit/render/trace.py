@@ -17,7 +17,7 @@ and §13.1) written for `jax.jit`/`jax.vmap`:
 - Local contribution at a BRDF surface (Kajiya's rendering equation restricted to direct light):
   Σ_lights f(wi, wo) E_l cosθi V(l) for point lights (E = I/r²) and directional lights, plus the
   environment term ∫ f L_env cosθi V dω estimated with one sample from each of: cosine-weighted hemisphere,
-  a GGX lobe matched to the material (visible normals, Heitz 2018), and — where the environment has bright
+  a GGX lobe matched to the surface (visible normals, Heitz 2018), and — where the environment has bright
   cones (sun, soft boxes) — light sampling, combined by the balance or power heuristic
   (Veach 1997, §9.2; PBRT 3rd ed. §14.3). Visibility V is a shadow ray.
 - Rays leaving a surface start at `offset_ray(p, n)` (Wächter & Binder 2019) on the side they leave
@@ -81,10 +81,10 @@ class Renderer:
             raise RenderError(f"unknown MIS heuristic {self.settings.mis!r}; expected power or balance")
         if self.settings.depth < 0:
             raise RenderError(f"depth must be ≥ 0 (got {self.settings.depth})")
-        mats = scene.materials
-        self._brdf_ids = [i for i, m in enumerate(mats) if not m.is_delta]
-        self._has_delta = any(m.is_delta for m in mats)
-        self._has_glass = any(m.kind == "dielectric" for m in mats)
+        surfaces = scene.surfaces
+        self._brdf_ids = [i for i, m in enumerate(surfaces) if not m.is_delta]
+        self._has_delta = any(m.is_delta for m in surfaces)
+        self._has_glass = any(m.kind == "dielectric" for m in surfaces)
         env = scene.environment
         self._env = None if env is None or env.is_black else env
         self._env_light = self._env is not None and bool(self._env.cones)
@@ -105,11 +105,11 @@ class Renderer:
     def _spawn(self, p: V, n: V) -> V:
         return offset_v(p, n) if self.settings.ray_offset else p
 
-    def _select(self, mat, values, default):
-        """values[i] for material i (a where-chain over the few materials of a scene)."""
+    def _select(self, surface, values, default):
+        """values[i] for surface i (a where-chain over the few surfaces of a scene)."""
         out = default
         for i, v in values.items():
-            out = jnp.where(mat == i, v, out)
+            out = jnp.where(surface == i, v, out)
         return out
 
     def _direct(self, hit, wo: V, nf: V, k):
@@ -140,8 +140,8 @@ class Renderer:
         if env is not None:
             u = _barrier([smp.uniform(k, s) for s in range(7)])
             alpha = self._select(
-                hit.mat,
-                {i: F32(np.clip(scene.materials[i].lobe_alpha, 0.02, 1.0)) for i in self._brdf_ids},
+                hit.surface,
+                {i: F32(np.clip(scene.surfaces[i].lobe_alpha, 0.02, 1.0)) for i in self._brdf_ids},
                 F32(1.0),
             )
             wl = [smp.sample_cosine(u[0], u[1]), smp.sample_ggx_vndf(wo_l, alpha, u[2], u[3])]
@@ -172,9 +172,9 @@ class Renderer:
             scalars.append(jnp.where(vis, sw * wl_j.z, 0.0))
             f = vec.ZERO
             for i in self._brdf_ids:
-                m = scene.materials[i]
+                m = scene.surfaces[i]
                 fi = m.eval_v(wl_j, wo_l, p if m.texture is not None else None)
-                f = fi if len(self._brdf_ids) == 1 else vec.where(hit.mat == i, fi, f)
+                f = fi if len(self._brdf_ids) == 1 else vec.where(hit.surface == i, fi, f)
             fs.append(f)
         scalars, fs = _barrier((scalars, fs))
         total = vec.ZERO
@@ -192,7 +192,7 @@ class Renderer:
         nf = vec.where(front, hit.n, -hit.n)
         contrib = vec.ZERO
         if self._brdf_ids:
-            is_brdf = self._select(hit.mat, {i: True for i in self._brdf_ids}, False)
+            is_brdf = self._select(hit.surface, {i: True for i in self._brdf_ids}, False)
             contrib = vec.where(is_brdf & valid, self._direct(hit, wo, nf, k), vec.ZERO)
         contrib = vec.where(valid, contrib, self._miss(d, camera_ray))
         if not self._has_delta:
@@ -201,8 +201,8 @@ class Renderer:
         w_refl, w_refr = vec.ZERO, vec.ZERO
         r_dir = vec.reflect(wo, nf)
         t_dir = r_dir
-        for i, m in enumerate(scene.materials):
-            on = valid & (hit.mat == i)
+        for i, m in enumerate(scene.surfaces):
+            on = valid & (hit.surface == i)
             if m.kind == "mirror":
                 w_refl = vec.where(on, V.const(m.reflectance), w_refl)
             elif m.kind == "conductor":
