@@ -1,6 +1,6 @@
-"""The synthetic bank: reflectance targets built from models outside the fitted family (DESIGN.md §6).
+"""The synthetic bank: materials built from models outside the fitted family (DESIGN.md §6).
 
-Each target is a sum of registry-model components, evaluated in float64 — two lobes of different width,
+Each one (a `Recipe`) is a sum of registry-model components, evaluated in float64 — two lobes of different width,
 GGX on Oren–Nayar, conductor Fresnel from measured spectral n,k (via `brdffit.spectral`), Disney with
 clearcoat and sheen, a retro-reflective felt, a metallic paint with a wide flake lobe under a clear coat, ...
 None is a member of the fitted family, so every fitted model has a non-zero error on them, and the bank
@@ -28,7 +28,10 @@ from brdffit.merl_grid import N_BINS  # noise is drawn per MERL bin
 
 
 @dataclass(frozen=True)
-class Target:
+class Recipe:
+    """How one synthetic material is made: a sum of registry-model components with fixed params (the bank's
+    `Material`s evaluate it; `brdffit.fit.varpro.Target` is the fitter's weighted data, another concept)."""
+
     name: str
     description: str
     components: tuple  # ((model name, params dict | callable returning one), ...)
@@ -47,8 +50,8 @@ def _metal(metal: str, **params):
     return lambda: {**_conductor(metal), **params}
 
 
-BANK: tuple[Target, ...] = (
-    Target(
+BANK: tuple[Recipe, ...] = (
+    Recipe(
         "two-lobe-plastic",
         "red plastic: Lambert + a sharp (α 0.04) and a wide (α 0.35) GGX lobe, F0 0.04",
         (
@@ -58,7 +61,7 @@ BANK: tuple[Target, ...] = (
         ),
         "plastic",
     ),
-    Target(
+    Recipe(
         "ggx-oren-nayar",
         "clay-like: Oren–Nayar (σ 0.6 rad) base with a GGX (α 0.2) coat",
         (
@@ -67,25 +70,25 @@ BANK: tuple[Target, ...] = (
         ),
         "plastic",
     ),
-    Target(
+    Recipe(
         "gold",
         "polished gold: GGX (α 0.12), height-correlated Smith, conductor Fresnel from spectral n,k",
         (("microfacet:ggx:smith-correlated:conductor", _metal("gold", alpha=0.12, ks=[1.0, 1.0, 1.0])),),
         "metal",
     ),
-    Target(
+    Recipe(
         "copper",
         "rough copper: Beckmann (α 0.3), conductor Fresnel from spectral n,k",
         (("microfacet:beckmann:smith-correlated:conductor", _metal("copper", alpha=0.3, ks=[1.0, 1.0, 1.0])),),
         "metal",
     ),
-    Target(
+    Recipe(
         "aluminium-rough",
         "bead-blasted aluminium: GGX (α 0.45), separable Smith, conductor Fresnel",
         (("microfacet:ggx:smith-separable:conductor", _metal("aluminium", alpha=0.45, ks=[1.0, 1.0, 1.0])),),
         "metal",
     ),
-    Target(
+    Recipe(
         "silver-gtr",
         "silver with long tails: GTR γ = 1.5 (α 0.08), V-groove G, conductor Fresnel",
         (
@@ -96,7 +99,7 @@ BANK: tuple[Target, ...] = (
         ),
         "metal",
     ),
-    Target(
+    Recipe(
         "disney-clearcoat",
         "Disney principled: red base, roughness 0.5, full clearcoat (gloss 0.9)",
         (
@@ -108,7 +111,7 @@ BANK: tuple[Target, ...] = (
         ),
         "paint",
     ),
-    Target(
+    Recipe(
         "disney-sheen-fabric",
         "Disney principled fabric: blue base, roughness 0.9, sheen 1, subsurface 0.6",
         (
@@ -120,7 +123,7 @@ BANK: tuple[Target, ...] = (
         ),
         "fabric",
     ),
-    Target(
+    Recipe(
         "felt-retro",
         "felt: Oren–Nayar (σ 1.0 rad) with a retro-reflective Lafortune lobe (Cxy = +Cz, n 2)",
         (
@@ -129,7 +132,7 @@ BANK: tuple[Target, ...] = (
         ),
         "fabric",
     ),
-    Target(
+    Recipe(
         "metallic-paint",
         "metallic paint: dark-blue base, clear coat (GGX α 0.03, η 1.5) over a wide aluminium flake lobe (α 0.5)",
         (
@@ -139,7 +142,7 @@ BANK: tuple[Target, ...] = (
         ),
         "paint",
     ),
-    Target(
+    Recipe(
         "rough-plastic-gtr1",
         "green plastic with a GTR γ = 1 (Berry) dielectric lobe (α 0.15, η 1.5), V-groove G",
         (
@@ -149,13 +152,13 @@ BANK: tuple[Target, ...] = (
         ),
         "plastic",
     ),
-    Target(
+    Recipe(
         "chalk",
         "chalk: Oren–Nayar only (σ 0.8 rad), a non-Lambertian diffuse",
         (("oren-nayar", {"kd": [0.80, 0.80, 0.75], "sigma": 0.8}),),
         "diffuse",
     ),
-    Target(
+    Recipe(
         "black-glossy",
         "black glossy lacquer: almost no diffuse, a very sharp dielectric GGX lobe (α 0.015, η 1.5)",
         (
@@ -164,7 +167,7 @@ BANK: tuple[Target, ...] = (
         ),
         "plastic",
     ),
-    Target(
+    Recipe(
         "disney-gold-metal",
         "Disney principled metal: gold base colour, metallic 1, roughness 0.3",
         (("disney", {"base_color": [1.0, 0.77, 0.34], "metallic": 1.0, "roughness": 0.3}),),
@@ -172,18 +175,18 @@ BANK: tuple[Target, ...] = (
     ),
 )
 
-TARGETS = {t.name: t for t in BANK}
+RECIPES = {t.name: t for t in BANK}
 
 
 def names() -> list[str]:
     return [t.name for t in BANK]
 
 
-def _components(target: Target):
+def _components(recipe: Recipe):
     from brdffit.models import get_model
 
     out = []
-    for model_name, params in target.components:
+    for model_name, params in recipe.components:
         model = get_model(model_name)
         values = params() if callable(params) else params
         out.append((model, model.params_from(values)))
@@ -193,7 +196,7 @@ def _components(target: Target):
 @functools.cache
 def evaluator(name: str):
     """f(wi, wo) -> (..., 3) of the noise-free target `name` (a sum of its components)."""
-    comps = _components(TARGETS[name])
+    comps = _components(RECIPES[name])
 
     def evaluate(wi, wo):
         return sum(model.eval(p, wi, wo) for model, p in comps)
@@ -232,7 +235,7 @@ def load(spec_name: str):
     base, noise, seed = _parse(spec_name)
     if base == "all":
         chosen = names()
-    elif base in TARGETS:
+    elif base in RECIPES:
         chosen = [base]
     else:
         raise DataError(f"unknown synthetic target {base!r}; available: all, {', '.join(names())}")
@@ -255,4 +258,4 @@ def load(spec_name: str):
 
 def material_class(name: str) -> str:
     """The class (diffuse / plastic / metal / fabric / paint) of a bank target."""
-    return TARGETS[name.split("~", 1)[0]].material_class
+    return RECIPES[name.split("~", 1)[0]].material_class
