@@ -186,3 +186,14 @@ def test_allow_list_is_current():
     comps = {frozenset(c) for c in strongly_connected(import_graph(deferred=True))}
     stale = [name for name, c in KNOWN_DEFERRED_CYCLES.items() if c not in comps]
     assert not stale, f"KNOWN_DEFERRED_CYCLES entries that are no longer cycles (delete them): {', '.join(stale)}"
+
+
+def test_public_class_names_are_unique():
+    """One name per concept: no two modules define a public class of the same name."""
+    where: dict[str, list[str]] = {}
+    for name, path in _module_names().items():
+        for node in ast.parse(path.read_text(encoding="utf-8")).body:
+            if isinstance(node, ast.ClassDef) and not node.name.startswith("_"):
+                where.setdefault(node.name, []).append(name)
+    dups = {k: v for k, v in where.items() if len(v) > 1}
+    assert not dups, f"classes defined in more than one module: {dups}"
