@@ -1,6 +1,6 @@
 """Measurement sets: the MERL bin centres a model is compared on, with their measure weights (DESIGN.md §5).
 
-The standard set is the MERL grid (Matusik et al. 2003) at bin centres, φh = 0,
+The standard set is the MERL grid (Matusik et al. 2003; its geometry: `brdffit.merl_grid`) at bin centres, φh = 0,
 θh_i = ((i + ½)/90)² · π/2, θd_j = (j + ½)/90 · π/2, φd_k = (k + ½)/180 · π, keeping bins with θi < 80° and
 θo < 80°. A bin's weight is its measure in (ωi, ωo) space up to constants,
 w = sin θh · Δθh_i · sin θd · cos θd · Δθd · Δφd (dωi dωo = 4 cos θd dωh dωd), so that
