@@ -108,7 +108,7 @@ def _run_grid(args) -> int:
     from brdffit.render import compare, image
     from brdffit.render.scene import from_measured, from_result
 
-    for name in args.model:  # fail early on an unknown model (one clear line)
+    for name in args.model:  # fail early on an unknown model (one clear line; 'microfacet:...' names included)
         get_model(name)
     materials = load_materials(args.data)
     if not materials:
