@@ -249,7 +249,7 @@ def make_microfacet(ndf="ggx", shadowing="smith-correlated", fresnel="schlick", 
         fitted=False,
         tags=("microfacet", ndf, shadowing, fresnel),
         sampling_roughness=roughness_of_exponent() if ndf == "phong" else roughness_of("alpha"),
-        furnace_params=(("f0", 1.0),) if fresnel == "schlick" else (),
+        furnace_params=(("ks", 1.0),) + ((("f0", 1.0),) if fresnel == "schlick" else ()),
     )
 
 
