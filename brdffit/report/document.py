@@ -1,0 +1,270 @@
+"""The report document: its sections, in order, built from one `ReportContent` (the table, the statistics
+computed from it, the figures and how the build ran) into a `markup.Doc`."""
+
+from __future__ import annotations
+
+import datetime
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from brdffit.report import prose
+from brdffit.report.classes import CLASSES, FIGURE_CLASSES
+from brdffit.report.markup import Doc
+from brdffit.report.numbers import as_float, fmt, pct
+from brdffit.report.table import HALF_MIRROR, TWO_LOBE, Table, class_medians, rank_key
+
+
+@dataclass(frozen=True)
+class ReportContent:
+    """Everything the document shows. The statistics are those of `brdffit.report.table` computed from `table`;
+    the figure paths lie under `out`."""
+
+    table: Table
+    specs: list[str]  # DATA as given to the report
+    materials: list  # the brdffit.data.sources.Material of each table row
+    summary: list[dict]  # table.summary(table)
+    half_mirror: list[dict]  # table.half_vs_mirror(table)
+    two_lobe: list[dict]  # table.two_lobe_gain(table)
+    published: list[dict]  # table.published_comparison(table); [] without published fits
+    above_published: list[dict]  # table.ours_above_published(table); [] without published fits
+    shown: list[tuple[str, str]]  # (material, why it was chosen) for the per-material figures
+    per_material: dict  # material -> {"fits", "slice", "lobes", "lobes_log"[, "spheres", "delta_e"]}
+    figures: dict  # "sorted", "half", "two"[, "pub"] -> PNG path, or None where the figure has no data
+    out: Path  # the report folder
+    timing: dict  # seconds per stage ("fit", "eval", "figures", "render", "wall", "cpu"), "load", "new_fits",
+    #               "seeded", "config" and "model_configs" (the FitConfigs of the fits)
+    machine: dict  # platform, cpu, cpu_count, usable_cpus, python, jax, devices
+    published_dir: object = None  # the folder of published .fit files, None without one
+    render_size: tuple[int, int] | None = None  # (pixels, spp) of the sphere renders; None: not rendered
+
+    @property
+    def with_published(self) -> bool:
+        return bool(self.published_dir)
+
+    def rel(self, path) -> str:
+        """A figure's path relative to the report folder (as the documents link it)."""
+        return Path(path).relative_to(self.out).as_posix()
+
+
+def document(c: ReportContent) -> Doc:
+    """The whole report, section by section."""
+    d = Doc()
+    _header(d, c)
+    d.h(2, "Conclusions")
+    d.ul(prose.conclusions(c.table, c.summary, c.half_mirror, c.two_lobe, c.published))
+    _data_section(d, c)
+    _summary_section(d, c)
+    _half_mirror_section(d, c)
+    _two_lobe_section(d, c)
+    if c.with_published:
+        _published_section(d, c)
+    _bad_fits_section(d, c)
+    _materials_section(d, c)
+    _all_errors_section(d, c)
+    return d
+
+
+def _header(d: Doc, c: ReportContent) -> None:
+    table = c.table
+    d.h(1, "brdffit report: analytic BRDF models fitted to " + (
+        "the synthetic bank" if all(m.kind == "synthetic" for m in c.materials) else "measured reflectance"))
+    d.p(f"Generated {datetime.datetime.now().strftime('%Y-%m-%d %H:%M')} by `brdffit report "
+        + " ".join(c.specs) + (f" --published {c.published_dir}" if c.with_published else "") + "`. "
+        f"{len(table.materials)} materials × {len(table.models)} models; every number below is computed from "
+        "`errors.csv` / `params.jsonl` in this folder.")
+
+
+def _data_section(d: Doc, c: ReportContent) -> None:
+    table, timing, mach = c.table, c.timing, c.machine
+    d.h(2, "Data, metric, machine")
+    d.ul(prose.data_text(c.specs, c.materials))
+    d.p("**Metric** (DESIGN.md §5), the Ngan et al. 2005 error on the standard measurement set:")
+    d.code(prose.METRIC_TEXT)
+    d.p(prose.recomputation_text(table))
+    cfg = timing["config"]
+    d.ul([
+        f"machine: {mach['platform']}; CPU {mach['cpu']}, {mach['cpu_count']} logical CPUs "
+        f"({mach['usable_cpus']} usable); Python {mach['python']}; JAX {mach['jax']} on {mach['devices']}",
+        f"wall time of this build: **{timing['wall']:.0f} s** — fitting {timing['fit']:.0f} s "
+        f"({timing['new_fits']} new fits" + (f", {timing['seeded']} taken from --results" if timing["seeded"] else "")
+        + f"), standard-set scoring {timing['eval']:.0f} s, figures {timing['figures']:.0f} s, "
+        f"renders {timing['render']:.0f} s; CPU time of the process {timing['cpu']:.0f} s; load average "
+        f"{timing['load']:.1f} at the start"
+        + (" (above the CPU count: other jobs shared the machine)" if timing["load"] > (mach["usable_cpus"] or 1)
+           else ""),
+        "fit config: " + prose.config_text(cfg)
+        + "".join(f"; {m}: {prose.config_text(k)}" for m, k in timing["model_configs"].items() if m in table.models)
+        + ("" if timing["new_fits"] else " (no new fits in this build: every fit was read from params.jsonl, "
+           "written by an earlier build of this report)"),
+        "sum of per-fit seconds recorded in params.jsonl: "
+        f"{sum(as_float(r.get('seconds')) for r in table.records.values()):.0f} s (compilation included)",
+    ])
+
+
+def _summary_section(d: Doc, c: ReportContent) -> None:
+    table, summ = c.table, c.summary
+    d.h(2, "Summary per model")
+    d.p("Ngan error over all materials; *best* counts the materials where the model has the lowest error of all "
+        f"models (ties to the first), *best 1-lobe* the same among the one-lobe models (all but "
+        f"{', '.join(sorted(TWO_LOBE))}).")
+    rows = []
+    for r in sorted(summ, key=rank_key):
+        rows.append([r["model"], r["n"], fmt(r["median"]), fmt(r["mean"]), fmt(r["p90"]), r["best"],
+                     "–" if r["best_one_lobe"] is None else r["best_one_lobe"], fmt(r["median_e2"]),
+                     f"{r['converged']}/{r['n']}", r["at_bound"], fmt(r["median_seconds"], 3)])
+    d.table(["model", "n", "median", "mean", "90th pct", "best", "best 1-lobe", "median E2", "converged",
+             "at bound", "median s/fit"], rows)
+    best = min(summ, key=rank_key)["model"]
+    d.img(c.rel(c.figures["sorted"]), f"Ngan error per material, sorted by the best model ({best}); log scale, one "
+          "curve per model.")
+
+    cm = class_medians(table)
+    d.h(3, "Median error per material class")
+    d.table(["class", "n"] + table.models + ["best"],
+            [[cls, k] + [fmt(med[m], 3) for m in table.models] + [min(med, key=lambda m: med[m]
+                                                                     if np.isfinite(med[m]) else np.inf)]
+             for cls, k, med in cm], ["l", "r"] + ["r"] * len(table.models) + ["l"])
+
+
+def _half_mirror_section(d: Doc, c: ReportContent) -> None:
+    hm = c.half_mirror
+    d.h(2, "Half-vector vs mirror lobes")
+    d.p("Ngan et al. 2005 found that lobes around the half vector (Blinn–Phong, Ward, Cook–Torrance) fit measured "
+        "materials better than lobes around the mirror direction (Phong, Lafortune). Ratio = half-vector error / "
+        "mirror error per material; *wins* = materials where the half-vector model is lower.")
+    if hm:
+        d.table(["half-vector", "mirror", "n", "wins", "median ratio", "geometric-mean ratio", "median E half",
+                 "median E mirror"],
+                [[r["half"], r["mirror"], r["n"], r["wins"], fmt(r["median_ratio"]), fmt(r["geomean_ratio"]),
+                  fmt(r["median_half"]), fmt(r["median_mirror"])] for r in hm], ["l", "l"] + ["r"] * 6)
+    else:
+        d.p("(No pairing of " + "; ".join(f"{a} / {b}" for a, b in HALF_MIRROR) + " has both models in this report.)")
+    if c.figures.get("half"):
+        d.img(c.rel(c.figures["half"]), "Half-vector vs mirror lobe error per material (below the diagonal: "
+              "half-vector lower).")
+
+
+def _two_lobe_section(d: Doc, c: ReportContent) -> None:
+    gain = c.two_lobe
+    d.h(2, "Two GGX lobes (ggx2) vs one (ggx)")
+    if gain:
+        d.p("`ggx2` = kd/π + two GGX lobes sharing F0, each with its own roughness and RGB scale; it contains "
+            "`ggx`, so its error can only be lower at the optimum. Ratio = E(ggx2) / E(ggx).")
+        d.table(["class", "n", "median ratio", "median gain", "largest gain", "on", "gain > 10%", "ggx2 > ggx"],
+                [[g["class"], g["n"], fmt(g["median_ratio"]), pct(1 - g["median_ratio"]), pct(1 - g["min_ratio"]),
+                  g["min_material"], g["helps"], g["worse"]] for g in gain], ["l"] + ["r"] * 4 + ["l", "r", "r"])
+        if c.figures.get("two"):
+            d.img(c.rel(c.figures["two"]), "E(ggx2)/E(ggx) per material, by class (bar: median).")
+    else:
+        d.p("(ggx and ggx2 are not both in this report.)")
+
+
+def _published_section(d: Doc, c: ReportContent) -> None:
+    table, above = c.table, c.above_published
+    d.h(2, "Published fits (Ngan et al. 2005) on the same data")
+    d.p("The published parameters of the seven Ngan models are evaluated with our implementation of each model on "
+        "the standard set against the same data and scored with the same metric; our fits' errors in this section "
+        "are recomputed on the standard set too (they equal the params.jsonl errors unless a fit was made on a "
+        "subsampled set). Ours/published < 1 means our fit is better on this data.")
+    d.p(prose.channel_scale_text(table))
+    d.table(["model", "n", "median ours", "median published", "median published G,B rescaled", "ours/published",
+             "ours/published rescaled", "ours > published", "ours > rescaled"],
+            [[r["model"], r["n"], fmt(r["median_ours"]), fmt(r["median_published"]),
+              fmt(r["median_published_gb"]), fmt(r["ratio"], 3), fmt(r["ratio_gb"], 3), r["worse"],
+              r["worse_gb"]] for r in c.published])
+    if c.figures.get("pub"):
+        d.img(c.rel(c.figures["pub"]), "Our error vs the published params' error per material (grey: as published; "
+              "blue: G, B rescaled).")
+    d.h(3, "Where ours is higher than published")
+    if above:
+        d.p(f"{len(above)} (material, model) pair(s) where our error exceeds the published params' (as given or "
+            "rescaled, whichever is lower); the explanation is derived from the two parameter sets.")
+        d.table(["material", "model", "ours", "published", "published rescaled", "ours above by", "explanation"],
+                [[r["material"], r["model"], fmt(r["ours"]), fmt(r["published"]), fmt(r["published_gb"]),
+                  pct(r["excess"]), r["why"]] for r in above], ["l", "l", "r", "r", "r", "r", "l"])
+    else:
+        d.p("None: on every material with published params our fit is at least as good, as given and rescaled.")
+    missing = sorted({m for m in table.materials} - {k[0] for k in table.published})
+    if missing:
+        d.p(f"No published fits for {len(missing)} material(s): {', '.join(missing)}.")
+
+
+def _bad_fits_section(d: Doc, c: ReportContent) -> None:
+    table = c.table
+    d.h(2, "Fits that did not converge or stopped at a bound")
+    bad = [r for k, r in sorted(table.records.items()) if not r.get("converged") or r.get("at_bound")
+           or "nan" in (r.get("notes") or [])]
+    if bad:
+        d.p(f"{len(bad)} of {len(table.records)} fits. A bound is often the true optimum (e.g. F0 = 1 for a metal, "
+            "a lobe switched off for a diffuse material); non-convergence means the LM hit its step limit.")
+        d.table(["material", "model", "Ngan error", "converged", "at bound", "iterations", "notes"],
+                [[r["material"], r["model"], fmt(as_float(r.get("error"))), "yes" if r.get("converged") else "**no**",
+                  _bound_text(r),
+                  r.get("iterations"),
+                  "; ".join(n for n in r.get("notes") or [] if not n.startswith("at bound")) or "–"] for r in bad],
+                ["l", "l", "r", "l", "l", "r", "l"])
+    else:
+        d.p("None: every fit converged strictly inside its bounds.")
+
+
+def _bound_text(rec: dict) -> str:
+    """The params a fit stopped at, with their values where the value is at one of that param's bounds."""
+    from brdffit.models import get_model
+
+    model = get_model(rec["model"])
+    out = []
+    for name in rec.get("at_bound") or []:
+        v = rec["params"].get(name)
+        if name == "psi" and "cxy" in rec["params"]:  # lafortune's fit coordinate: the direction of (cxy, cz)
+            out.append(f"direction of (cxy, cz) = ({fmt(rec['params']['cxy'], 3)}, {fmt(rec['params']['cz'], 3)})")
+            continue
+        try:
+            p = model.param(name)
+        except KeyError:
+            p = None
+        if p is not None and isinstance(v, int | float) and any(
+                abs(v - b) <= 1e-6 * max(1.0, abs(b)) for b in (p.lower, p.upper)):
+            out.append(f"{name} = {fmt(v, 3)}")
+        else:
+            out.append(name)
+    return ", ".join(out) or "–"
+
+
+def _materials_section(d: Doc, c: ReportContent) -> None:
+    table = c.table
+    d.h(2, "Selected materials: slices, lobes" + (", renders" if c.render_size else ""))
+    d.p("One material per class (" + ", ".join(FIGURE_CLASSES) + "); the best fits by Ngan error are drawn.")
+    for name, why in c.shown:
+        info = c.per_material[name]
+        d.h(3, f"{name} ({table.classes[name]})")
+        fits = info["fits"]
+        line = f"Chosen as {why}. Best fits: " + ", ".join(f"{r['model']} {fmt(as_float(r['error']))}" for r in fits)
+        if info.get("delta_e"):
+            line += "; mean ΔE2000 of the renders: " + ", ".join(
+                f"{r['model']} {de:.2f}" for r, de in zip(fits, info["delta_e"], strict=True))
+        d.p(line + ".")
+        d.img(c.rel(info["slice"]), f"{name}: θh × θd slice at φd = 90°, data | {fits[0]['model']} | difference.")
+        d.img(c.rel(info["lobes"]), f"{name}: incidence-plane lobes (θi = 30°, 60°; "
+              f"{'log' if info['lobes_log'] else 'linear'} scale), data and the best {len(fits)} fits.")
+        if info.get("spheres"):
+            d.img(c.rel(info["spheres"]), f"{name}: spheres under the sun preset, {c.render_size[0]} px, "
+                  f"{c.render_size[1]} spp — measured reference and the best fits, ΔE2000 maps below.")
+
+
+def _all_errors_section(d: Doc, c: ReportContent) -> None:
+    table = c.table
+    d.h(2, "All errors")
+    d.p("Ngan error per material (rows, by class) and model; the lowest of each row in bold. Löw E2 columns are in "
+        "`errors.csv`.")
+    order = sorted(table.materials, key=lambda m: (CLASSES.index(table.classes[m]), m))
+    rows = []
+    for m in order:
+        b = table.best_model(m)
+        rows.append([m, table.classes[m]] + [(f"**{fmt(table.ngan.get((m, k)), 3)}**" if k == b
+                                               else fmt(table.ngan.get((m, k)), 3)) for k in table.models])
+    d.table(["material", "class"] + table.models, rows, ["l", "l"] + ["r"] * len(table.models))
+    d.p("Files: `errors.csv` (Ngan and E2 per material × model"
+        + (", published columns" if c.with_published else "") + "), `summary.csv`, `params.jsonl` (the fits), "
+        "`figures/`.")

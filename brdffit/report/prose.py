@@ -1,0 +1,150 @@
+"""The report's sentences that are computed from the tables: the data description, the metric, the conclusions,
+how the recomputed errors agree with the fitter's, the channel-scale check of the published fits, and the fit
+config. Nothing here is a hand-written number."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from brdffit.report.numbers import fmt, pct
+from brdffit.report.table import TWO_LOBE, rank_key
+
+
+def data_text(specs, materials) -> list[str]:
+    kinds = {m.kind for m in materials}
+    n = len(materials)
+    out = [f"{n} materials from {', '.join(f'`{s}`' for s in specs)}."]
+    if "nbrdf" in kinds:
+        out.append("NBRDF networks (Sztrajman et al. 2021, \"Neural BRDF Representation and Importance "
+                   "Sampling\"): one small MLP per MERL material, trained on the MERL measurements (Matusik et al. "
+                   "2003). They approximate MERL — the fits here are fits to the networks, evaluated at the MERL "
+                   "bin centres, not to the raw measurements.")
+    if "merl" in kinds:
+        out.append("MERL `.binary` measurements (Matusik et al. 2003), looked up per bin, with MERL's per-channel "
+                   "scale factors 1/1500, 1.15/1500, 1.66/1500 (R, G, B).")
+    if "synthetic" in kinds:
+        out.append("The embedded synthetic bank (`brdffit.data.synthetic`): targets built from models outside "
+                   "the fitted family (two lobes, Oren–Nayar bases, conductor Fresnel from spectral n,k, GTR "
+                   "tails, Disney sheen/clearcoat, retro-reflection), sampled on the standard set — no download.")
+    return out
+
+
+METRIC_TEXT = (
+    "E = sqrt( Σ_b w_b Σ_c [cos θi,b · (f_p,c(b) − f_c(b))]² / (3 Σ_b w_b) )\n"
+    "  b: the MERL bin centres with θi < 80° and θo < 80° (φh = 0),\n"
+    "     θh_i = ((i + ½)/90)² · π/2, θd_j = (j + ½)/90 · π/2, φd_k = (k + ½)/180 · π,\n"
+    "  w_b = sin θh · Δθh_i · sin θd · cos θd · Δθd · Δφd,  Δθh_i = ((i+1)² − i²)/90² · π/2,  Δθd = Δφd = π/180,\n"
+    "  c: R, G, B; bins whose data is negative or non-finite are dropped.\n"
+    "Löw E2 = sqrt( Σ_b w_b Σ_c [ln(1 + f_p,c cos θi) − ln(1 + f_c cos θi)]² / (3 Σ_b w_b) ), same bins."
+)
+
+
+def conclusions(table, summ, hm, gain, pubcmp) -> list[str]:
+    out = []
+    by = sorted(summ, key=rank_key)
+    first, second = by[0], by[1] if len(by) > 1 else None
+    n = len(table.materials)
+    txt = f"**{first['model']}** ranks first by median Ngan error ({fmt(first['median'])}"
+    if second:
+        lower = 1.0 - first["median"] / second["median"] if second["median"] > 0 else math.nan
+        a, b = table.column(first["model"]), table.column(second["model"])
+        ok = np.isfinite(a) & np.isfinite(b)
+        wins = int(np.sum(a[ok] < b[ok]))
+        txt += (f"), {pct(lower)} below the runner-up **{second['model']}** ({fmt(second['median'])}); "
+                f"it is lower than {second['model']} on {wins} of {int(ok.sum())} materials and the best of all "
+                f"{len(summ)} models on {first['best']} of {n}.")
+    out.append(txt)
+    single = [r for r in by if r["model"] not in TWO_LOBE]
+    if single and single[0]["model"] != first["model"]:
+        s = single[0]
+        out.append(f"The best one-lobe model is **{s['model']}** (median {fmt(s['median'])}, best one-lobe model "
+                   f"on {s['best_one_lobe']} of {n} materials).")
+    out.append("Ranking by median error: " + " < ".join(f"{r['model']} ({fmt(r['median'], 3)})" for r in by) + ".")
+    by_e2 = sorted(summ, key=lambda r: r["median_e2"])
+    top = [r["model"] for r in by[:3]]
+    top_e2 = [r["model"] for r in by_e2[:3]]
+    out.append(f"By Löw E2 (log residuals) the top {len(top_e2)} are {', '.join(top_e2)} "
+               + ("— the same as by the Ngan error." if top == top_e2 else f"(by the Ngan error: {', '.join(top)})."))
+    if hm:
+        won = [r for r in hm if r["median_ratio"] < 1.0]
+        parts = [f"{r['half']} vs {r['mirror']}: half-vector lower on {r['wins']}/{r['n']}, median ratio "
+                 f"{r['median_ratio']:.3g}" for r in hm]
+        verdict = ("Half-vector lobes beat mirror lobes in every pairing, as Ngan et al. 2005 found"
+                   if len(won) == len(hm) else
+                   "Half-vector lobes do not beat mirror lobes in every pairing, unlike Ngan et al. 2005's finding"
+                   if won else "Mirror lobes fit better here, contrary to Ngan et al. 2005's finding")
+        out.append(f"{verdict} ({'; '.join(parts)}).")
+    if gain:
+        overall = next((g for g in gain if g["class"] == "all"), None)
+        cls = [g for g in gain if g["class"] != "all"]
+        if overall:
+            txt = (f"A second GGX lobe (ggx2) lowers the error vs ggx by a median {pct(1 - overall['median_ratio'])} "
+                   f"overall and by more than 10% on {overall['helps']} of {overall['n']} materials")
+            if cls:
+                most = min(cls, key=lambda g: g["median_ratio"])
+                least = max(cls, key=lambda g: g["median_ratio"])
+                txt += (f"; it helps most for **{most['class']}** (median {pct(1 - most['median_ratio'])}, "
+                        f"up to {pct(1 - most['min_ratio'])} on {most['min_material']}) and least for "
+                        f"{least['class']} (median {pct(1 - least['median_ratio'])})")
+            worse = sum(g["worse"] for g in cls)
+            if worse:
+                txt += f"; on {worse} material(s) ggx2 ended above ggx (a missed optimum: ggx2 contains ggx)"
+            out.append(txt + ".")
+    if pubcmp:
+        tot = sum(r["n"] for r in pubcmp)
+        worse = sum(r["worse"] for r in pubcmp)
+        worse_gb = sum(r["worse_gb"] for r in pubcmp)
+        out.append(f"Against the published Ngan et al. 2005 parameters on the same data: ours is higher on {worse} "
+                   f"of {tot} (material, model) pairs as published and on {worse_gb} with their G, B rescaled; "
+                   "median ratio ours/published per model: "
+                   + ", ".join(f"{r['model']} {r['ratio']:.3g} ({r['ratio_gb']:.3g} rescaled)" for r in pubcmp)
+                   + ".")
+    return out
+
+
+def recomputation_text(table) -> str:
+    """How the standard-set errors of the tables compare with the `error` of each params.jsonl line."""
+    dev = [abs(table.ngan[k] / table.fit_error[k] - 1.0) for k in table.records
+           if np.isfinite(table.fit_error.get(k, np.nan)) and table.fit_error[k] > 0 and k in table.ngan]
+    same = [x for x in dev if x < 1e-6]
+    text = ("Every error in the tables, figures and `errors.csv` is recomputed here from the fit's params on the "
+            "standard set. ")
+    if len(same) == len(dev):
+        text += (f"It agrees with the `error` of every params.jsonl line (the fitter's own value) to "
+                 f"{max(dev, default=0.0):.1e} relative.")
+    else:
+        text += (f"For {len(same)} of {len(dev)} fits it agrees with the params.jsonl `error` to 1e-6; the other "
+                 f"{len(dev) - len(same)} were polished on a subsampled set (see the fit config below), where "
+                 f"params.jsonl holds the subset's value, up to {max(dev):.2%} away.")
+    return text
+
+
+def channel_scale_text(table) -> str:
+    """The note on MERL's per-channel scale factors and the published fits, with the least-squares per-channel
+    scales measured on this data."""
+    scales = np.array([s for s in table.channel_scale.values() if all(np.isfinite(s)) and s[0] > 0])
+    note = ("**Channel scale.** A teammate found that the published fits' G and B channels look about 1.15× and "
+            "1.66× low against the NBRDF data — MERL's per-channel scale factors (DESIGN §6); the published fits "
+            "seem to have been made on data without them. So the published error is shown both as given and with "
+            "the published model's G, B output multiplied by (1.15, 1.66), and the comparison is fair both ways.")
+    if scales.size:
+        rel_s = scales / scales[:, :1]
+        note += (f" Check from this data: the least-squares per-channel scale that best matches each published fit "
+                 f"to the data has median G/R = {np.median(rel_s[:, 1]):.3g} and B/R = {np.median(rel_s[:, 2]):.3g} "
+                 f"over {len(scales)} published fits.")
+    return note
+
+
+def config_text(config) -> str:
+    if config is None:
+        return "–"
+    return (f"coarse stride {tuple(config.coarse_stride)}, full stride {tuple(config.full_stride)}, "
+            f"polish {'on' if config.polish else 'off'}, "
+            f"{_or_model(config.grid_points)} grid starts, {_or_model(config.n_starts)} LM runs, "
+            f"max {config.max_steps} steps")
+
+
+def _or_model(value) -> str:
+    return "the model's" if value is None else str(value)

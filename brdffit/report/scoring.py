@@ -1,0 +1,87 @@
+"""Scoring of fitted and published params on the standard measurement set: the Ngan error and Löw E2 of
+`brdffit.metrics` (docs/metric.md), one jitted evaluation per model and one jitted scorer for every
+(params, material) pair."""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from brdffit.report.table import Table
+
+GB_SCALE = (1.0, 1.15, 1.66)  # MERL's per-channel factors of G and B relative to R (DESIGN §6)
+
+
+@functools.cache
+def _evaluator(model_name: str):
+    import jax
+
+    from brdffit.models import get_model
+
+    model = get_model(model_name)
+    return jax.jit(lambda p, wi, wo: model.eval(p, wi, wo))
+
+
+def _model_values(model_name: str, params: dict, mset):
+    from brdffit.models import get_model
+
+    model = get_model(model_name)
+    p = model.params_from({k: v for k, v in params.items() if k in model.param_names})
+    return _evaluator(model_name)(p, mset.wi, mset.wo)
+
+
+@functools.cache
+def _scorer():
+    import jax
+    import jax.numpy as jnp
+
+    from brdffit import metrics
+
+    @jax.jit
+    def score(f, data, mset):
+        ngan = metrics.ngan_error(f, data, mset)
+        e2 = metrics.low_e2(f, data, mset)
+        gb = metrics.ngan_error(f * jnp.asarray(GB_SCALE), data, mset)
+        # least-squares per-channel scale s_c of the model against the data (same weights as the metric)
+        ok = metrics.valid_mask(data)
+        q = jnp.where(ok, mset.weight, 0.0)[:, None] * mset.cos_i[:, None] ** 2
+        d = jnp.where(ok[:, None], data, 0.0)
+        fm = jnp.where(ok[:, None], f, 0.0)
+        scale = jnp.sum(q * fm * d, axis=0) / jnp.maximum(jnp.sum(q * fm * fm, axis=0), 1e-300)
+        return ngan, e2, gb, scale
+
+    return score
+
+
+def evaluate(table: Table, materials, published: dict | None, stream=None) -> None:
+    """Fill the standard-set columns of `table`: E2 and a recomputed Ngan error of every fit and the errors of
+    the published params (as given and G, B rescaled), one standard-set sampling per material."""
+    import jax.numpy as jnp
+
+    from brdffit.measure import standard_set
+
+    mset = standard_set()
+    score = _scorer()
+    for i, mat in enumerate(materials):
+        if stream is not None:
+            stream.write(f"\rscoring on the standard set: {i + 1}/{len(materials)} {mat.name:<30}")
+            stream.flush()
+        data = jnp.asarray(mat.sample(mset))
+        for model in table.models:
+            rec = table.records.get((mat.name, model))
+            if rec is None:
+                continue
+            ngan, e2, _, _ = score(_model_values(model, rec["params"], mset), data, mset)
+            table.ngan[(mat.name, model)] = float(ngan)
+            table.e2[(mat.name, model)] = float(e2)
+        for (pm, model), params in (published or {}).items():
+            if pm != mat.name:
+                continue
+            ngan, _, gb, scale = score(_model_values(model, params, mset), data, mset)
+            table.published[(pm, model)] = float(ngan)
+            table.published_gb[(pm, model)] = float(gb)
+            table.channel_scale[(pm, model)] = tuple(float(s) for s in np.asarray(scale))
+            table.published_params[(pm, model)] = params
+    if stream is not None:
+        stream.write("\n")

@@ -1,0 +1,231 @@
+"""The report's table of numbers and every statistic computed from it: the per-model summary and ranking,
+half-vector vs mirror lobes, the gain of two GGX lobes, per-class medians, and the comparison with the published
+Ngan et al. 2005 fits (where ours is higher, and why)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from brdffit.report.classes import CLASSES
+from brdffit.report.numbers import as_float
+
+HALF_MIRROR = (("blinn-phong", "phong"), ("ward", "lafortune"), ("cook-torrance", "lafortune"))
+TWO_LOBE = {"ggx2"}
+
+
+@dataclass
+class Table:
+    """The report's numbers: per (material, model) the record, its Ngan error, the standard-set recomputation
+    and E2, and per (material, Ngan model) the published params' errors."""
+
+    materials: list[str]
+    classes: dict[str, str]
+    models: list[str]
+    records: dict = field(default_factory=dict)  # (material, model) -> params.jsonl record
+    ngan: dict = field(default_factory=dict)  # -> Ngan error of the record's params on the standard set
+    fit_error: dict = field(default_factory=dict)  # -> `error` of the record (the fitter's set; NaN if null)
+    e2: dict = field(default_factory=dict)  # -> Löw E2 on the standard set
+    published: dict = field(default_factory=dict)  # (material, model) -> published params' Ngan error
+    published_gb: dict = field(default_factory=dict)  # -> same with G, B × scoring.GB_SCALE
+    published_params: dict = field(default_factory=dict)
+    channel_scale: dict = field(default_factory=dict)  # -> least-squares per-channel scale of the published fit
+
+    def column(self, model: str, kind: str = "ngan") -> np.ndarray:
+        d = getattr(self, kind)
+        return np.array([d.get((m, model), np.nan) for m in self.materials], dtype=float)
+
+    def best_model(self, material: str, models=None) -> str | None:
+        """The model with the lowest error on `material` (ties: the first in model order)."""
+        cands = [m for m in (models or self.models) if np.isfinite(self.ngan.get((material, m), np.nan))]
+        return min(cands, key=lambda m: self.ngan[(material, m)]) if cands else None
+
+    def ranked_fits(self, material: str, n: int) -> list[dict]:
+        ms = sorted((m for m in self.models if np.isfinite(self.ngan.get((material, m), np.nan))),
+                    key=lambda m: self.ngan[(material, m)])
+        # the records with the table's (standard-set) error, which the figures and the text show
+        return [dict(self.records[(material, m)], error=self.ngan[(material, m)]) for m in ms[:n]]
+
+
+def summary(table: Table) -> list[dict]:
+    """Per model: n, median / mean / 90th-percentile Ngan error, materials where it is best (among all models,
+    and among the one-lobe models), median E2, converged and at-bound counts, median seconds per fit."""
+    single = [m for m in table.models if m not in TWO_LOBE]
+    best_all = {m: 0 for m in table.models}
+    best_single = {m: 0 for m in table.models}
+    for mat in table.materials:
+        b = table.best_model(mat)
+        if b:
+            best_all[b] += 1
+        b = table.best_model(mat, single)
+        if b:
+            best_single[b] += 1
+    rows = []
+    for m in table.models:
+        e = table.column(m)
+        e = e[np.isfinite(e)]
+        e2 = table.column(m, "e2")
+        e2 = e2[np.isfinite(e2)]
+        recs = [table.records[(k, m)] for k in table.materials if (k, m) in table.records]
+        rows.append({
+            "model": m,
+            "n": int(e.size),
+            "median": float(np.median(e)) if e.size else math.nan,
+            "mean": float(np.mean(e)) if e.size else math.nan,
+            "p90": float(np.percentile(e, 90)) if e.size else math.nan,
+            "best": best_all[m],
+            "best_one_lobe": best_single[m] if m not in TWO_LOBE else None,
+            "median_e2": float(np.median(e2)) if e2.size else math.nan,
+            "converged": sum(bool(r.get("converged")) for r in recs),
+            "at_bound": sum(bool(r.get("at_bound")) for r in recs),
+            "median_seconds": float(np.median([as_float(r.get("seconds")) for r in recs])) if recs else math.nan,
+        })
+    return rows
+
+
+def rank_key(row: dict):
+    """How models are ranked: median Ngan error, ties (e.g. ggx2 = ggx where the second lobe switches off)
+    broken by the mean."""
+    return (row["median"], row["mean"])
+
+
+def half_vs_mirror(table: Table) -> list[dict]:
+    """Per pairing (half-vector model, mirror model): n, wins of the half-vector lobe, median and geometric-
+    mean error ratio half / mirror."""
+    out = []
+    for half, mirror in HALF_MIRROR:
+        if half not in table.models or mirror not in table.models:
+            continue
+        a, b = table.column(half), table.column(mirror)
+        ok = np.isfinite(a) & np.isfinite(b) & (b > 0) & (a > 0)
+        if not ok.any():
+            continue
+        r = a[ok] / b[ok]
+        out.append({"half": half, "mirror": mirror, "n": int(ok.sum()), "wins": int(np.sum(a[ok] < b[ok])),
+                    "median_ratio": float(np.median(r)), "geomean_ratio": float(np.exp(np.mean(np.log(r)))),
+                    "median_half": float(np.median(a[ok])), "median_mirror": float(np.median(b[ok]))})
+    return out
+
+
+def two_lobe_gain(table: Table, one: str = "ggx", two: str = "ggx2") -> list[dict]:
+    """Per class (and 'all'): n, median ratio E(two)/E(one), the material with the largest gain, and the number
+    of materials where the second lobe lowers the error by more than 10%."""
+    if one not in table.models or two not in table.models:
+        return []
+    rows = []
+    groups = [(c, [m for m in table.materials if table.classes[m] == c]) for c in CLASSES]
+    groups = [(c, ms) for c, ms in groups if ms] + [("all", list(table.materials))]
+    for cls, mats in groups:
+        pairs = [(m, table.ngan.get((m, two), np.nan), table.ngan.get((m, one), np.nan)) for m in mats]
+        pairs = [(m, a, b) for m, a, b in pairs if np.isfinite(a) and np.isfinite(b) and b > 0]
+        if not pairs:
+            continue
+        r = np.array([a / b for _, a, b in pairs])
+        k = int(np.argmin(r))
+        rows.append({"class": cls, "n": len(pairs), "median_ratio": float(np.median(r)),
+                     "min_ratio": float(r[k]), "min_material": pairs[k][0],
+                     "helps": int(np.sum(r < 0.9)), "worse": int(np.sum(r > 1.0 + 1e-9))})
+    return rows
+
+
+def class_medians(table: Table) -> list[tuple[str, int, dict]]:
+    """Per class: (class, n, {model: median Ngan error})."""
+    out = []
+    for c in CLASSES:
+        mats = [m for m in table.materials if table.classes[m] == c]
+        if not mats:
+            continue
+        med = {}
+        for model in table.models:
+            v = np.array([table.ngan.get((m, model), np.nan) for m in mats])
+            v = v[np.isfinite(v)]
+            med[model] = float(np.median(v)) if v.size else math.nan
+        out.append((c, len(mats), med))
+    return out
+
+
+def published_comparison(table: Table) -> list[dict]:
+    """Per Ngan model with published params: n, medians of ours / published / published (G, B rescaled), the
+    median ratios ours/published and the number of materials where ours is higher."""
+    from brdffit.data.published import NGAN_CLASSES
+
+    rows = []
+    for model in [v[0] for v in NGAN_CLASSES.values()]:
+        mats = [m for m in table.materials if (m, model) in table.published
+                and np.isfinite(table.ngan.get((m, model), np.nan))]
+        if not mats:
+            continue
+        ours = np.array([table.ngan[(m, model)] for m in mats])
+        pub = np.array([table.published[(m, model)] for m in mats])
+        gb = np.array([table.published_gb[(m, model)] for m in mats])
+        rows.append({"model": model, "n": len(mats), "median_ours": float(np.median(ours)),
+                     "median_published": float(np.nanmedian(pub)), "median_published_gb": float(np.nanmedian(gb)),
+                     "ratio": float(np.nanmedian(ours / pub)), "ratio_gb": float(np.nanmedian(ours / gb)),
+                     "worse": int(np.sum(ours > pub)), "worse_gb": int(np.sum(ours > gb))})
+    return rows
+
+
+def _shape_text(model_name: str, params: dict) -> str:
+    from brdffit.models import get_model
+
+    model = get_model(model_name)
+    names = [p.name for p in getattr(model, "shape_params", ())]
+    return ", ".join(f"{n} {float(params[n]):.3g}" for n in names if n in params and not isinstance(params[n], list))
+
+
+def _outside_bounds(model_name: str, params: dict) -> list[str]:
+    """Published shape params that our fit cannot reach (outside the model's bounds)."""
+    from brdffit.models import get_model
+
+    model = get_model(model_name)
+    out = []
+    for p in getattr(model, "shape_params", ()):
+        if p.name not in params or isinstance(params[p.name], list):
+            continue
+        v = float(params[p.name])
+        if model_name == "lafortune" and p.name in ("cxy", "cz"):
+            # (cxy, cz) matters only up to a common positive scale; we fit its direction with cz ≥ 0
+            if p.name == "cz" and v < 0:
+                out.append(f"cz = {v:.3g} < 0 (we fit cz ≥ 0)")
+            continue
+        if v < p.lower or v > p.upper:
+            out.append(f"{p.name} = {v:.3g} outside our bounds [{p.lower:g}, {p.upper:g}]")
+    return out
+
+
+def ours_above_published(table: Table) -> list[dict]:
+    """Every (material, model) where our error is above the published params' (as given or G, B rescaled),
+    with an explanation computed from the two fits."""
+    rows = []
+    for (mat, model), pub in sorted(table.published.items()):
+        ours = table.ngan.get((mat, model), np.nan)  # same set as the published params' errors
+        gb = table.published_gb.get((mat, model), np.nan)
+        if not np.isfinite(ours) or mat not in table.classes:
+            continue
+        ref = np.nanmin([pub, gb])
+        if not ours > ref:
+            continue
+        rec = table.records[(mat, model)]
+        pp = table.published_params[(mat, model)]
+        why = []
+        if rec.get("at_bound"):
+            vals = ", ".join(f"{n} = {float(rec['params'][n]):.3g}" for n in rec["at_bound"]
+                             if n in rec["params"] and not isinstance(rec["params"][n], list))
+            why.append(f"our fit stopped at a bound ({vals or ', '.join(rec['at_bound'])})")
+        outside = _outside_bounds(model, pp)
+        if outside:
+            why.append("published " + "; ".join(outside))
+        if not rec.get("converged"):
+            why.append(f"our LM did not converge ({rec.get('iterations')} iterations)")
+        rel = ours / ref - 1.0
+        if not why:
+            if rel < 0.01:
+                why.append(f"within {rel:.2%}: the optimiser's tolerance on a flat objective")
+            else:
+                why.append(f"another local minimum: published {_shape_text(model, pp)} vs ours "
+                           f"{_shape_text(model, rec['params'])}")
+        rows.append({"material": mat, "model": model, "ours": ours, "published": pub, "published_gb": gb,
+                     "excess": rel, "why": "; ".join(why)})
+    return rows
