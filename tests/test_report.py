@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from brdffit import report
+from brdffit.cli import report as report_command
 
 MATERIALS = ["synthetic:chalk", "synthetic:gold", "synthetic:two-lobe-plastic"]
 MODELS = ["lambert", "blinn-phong", "phong"]
@@ -154,11 +155,11 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
     from brdffit.errors import BrdffitError
 
     parser = argparse.ArgumentParser()
-    report.add_arguments(parser)
-    for argv in (["synthetic:nope"], ["synthetic:chalk", "--models", "no-such-model"]):
+    report_command.add_arguments(parser)
+    for argv in (["synthetic:nope"], ["synthetic:chalk", "--model", "no-such-model"]):
         args = parser.parse_args(argv + ["--out", str(tmp_path), "--no-render", "--quick"])
         with pytest.raises(BrdffitError):
-            report.run(args)
+            report_command.run(args)
     assert "report" in VERBS
     assert main(["report", "synthetic:nope", "--out", str(tmp_path), "--no-render", "--quick"]) == 2
     err = capsys.readouterr().err.strip()
@@ -166,12 +167,28 @@ def test_bad_input_is_a_one_line_error(tmp_path, capsys):
 
 
 def test_cli_report_verb_writes_the_report(tmp_path, capsys):
-    """`brdffit report DATA --models ... --out DIR` through the CLI entry point: exit 0, the files exist, and
+    """`brdffit report DATA --model ... --out DIR` through the CLI entry point: exit 0, the files exist, and
     the one-line summary names the output."""
     from brdffit.cli import main
 
     out = tmp_path / "rep"
-    assert main(["report", "synthetic:chalk", "--models", "lambert", "--out", str(out), "--no-render", "--quick"]) == 0
+    assert main(["report", "synthetic:chalk", "--model", "lambert", "--out", str(out), "--no-render", "--quick"]) == 0
     for name in ("index.md", "index.html", "errors.csv", "summary.csv", "params.jsonl"):
         assert (out / name).is_file(), name
     assert f"wrote {out / 'index.md'}" in capsys.readouterr().out
+
+
+def test_model_option_spellings_and_defaults_in_help():
+    """--model NAME is repeatable; the older --models NAME ... still parses into the same list and is hidden from
+    the help; every option's help states its default."""
+    import argparse
+
+    parser = argparse.ArgumentParser()
+    report_command.add_arguments(parser)
+    assert parser.parse_args([]).model is None
+    assert parser.parse_args(["--model", "ggx", "--model", "ward"]).model == ["ggx", "ward"]
+    assert parser.parse_args(["--models", "ggx", "ward", "--model", "phong"]).model == ["ggx", "ward", "phong"]
+    assert "--models" not in parser.format_help()
+    for action in parser._actions:
+        if action.help not in (None, argparse.SUPPRESS) and action.dest != "help":
+            assert "(default:" in action.help, action.dest

@@ -1,6 +1,7 @@
 """The `brdffit` command line (DESIGN.md §8).
 
     brdffit fit DATA... --model NAME [--model NAME ...] --out results.jsonl [--resume] [--metric ngan|low-e2]
+    brdffit report [DATA...] [--published DIR] [--model NAME ...] [--out DIR]
     brdffit plot fresnel|ndf|lobe|slice ... --out FILE.png
     brdffit render DATA --model NAME ... --out FILE.png
     brdffit models
@@ -19,7 +20,7 @@ from brdffit.errors import BrdffitError
 # verb -> module with add_arguments(parser) and run(args) -> int (imported only when the verb is used)
 VERBS = {
     "fit": ("brdffit.cli.fit", "fit models to materials, one results.jsonl line per (material, model)"),
-    "report": ("brdffit.report.build", "Ngan-style error tables and figures"),
+    "report": ("brdffit.cli.report", "Ngan-style error tables and figures"),
     "plot": ("brdffit.cli.plot", "Fresnel, NDF, lobe and slice plots"),
     "render": ("brdffit.cli.render", "render spheres of fitted models beside the measured reference"),
     "models": ("brdffit.cli.models", "list the models and their parameters"),

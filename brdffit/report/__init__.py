@@ -6,5 +6,5 @@ scoring (JAX scoring on the standard set), classes (material classes), figures (
 tables), numbers (formatting). The command line is `brdffit.cli.report`.
 """
 
-from brdffit.report.build import add_arguments, build_report, run  # noqa: F401
+from brdffit.report.build import build_report  # noqa: F401
 from brdffit.report.classes import CLASSES, FIGURE_CLASSES, merl_classes  # noqa: F401

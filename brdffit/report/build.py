@@ -21,7 +21,6 @@ the document (`document`, `markup`, `prose`). The command line is `brdffit.cli.r
 
 from __future__ import annotations
 
-import argparse
 import csv
 import math
 import os
@@ -357,43 +356,3 @@ def _write_summary_csv(path: Path, rows: list[dict]) -> None:
         w.writerow(keys)
         for r in rows:
             w.writerow(["" if r[k] is None else (repr(r[k]) if isinstance(r[k], float) else r[k]) for k in keys])
-
-
-# ---------------------------------------------------------------------------------------------------------
-# CLI
-
-
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("data", nargs="*", metavar="DATA",
-                        help="MERL .binary, NBRDF .h5, a directory of those, or synthetic:NAME / synthetic:all "
-                             "(default: synthetic:all)")
-    parser.add_argument("--published", metavar="DIR",
-                        help="folder of published .fit files (Ngan et al. 2005): compare their params' errors")
-    parser.add_argument("--out", metavar="DIR", default=None,
-                        help=f"output folder (default: {DEFAULT_OUT} without DATA, else ./report)")
-    parser.add_argument("--results", metavar="FILE",
-                        help="results.jsonl of an earlier `brdffit fit`: its fits are copied into <out>/params.jsonl "
-                             "(FILE is only read); missing pairs are fitted")
-    parser.add_argument("--models", nargs="+", metavar="NAME", default=None,
-                        help="models to fit and compare (default: the 11 of DESIGN §4 and ggx2)")
-    parser.add_argument("--show", nargs="+", metavar="MATERIAL", default=None,
-                        help="materials for the slice/lobe/render figures (default: one typical per class)")
-    parser.add_argument("--no-render", action="store_true", help="skip the sphere renders")
-    parser.add_argument("--quick", action="store_true",
-                        help="fit and score on subsampled sets (stride (2, 2, 4)), smaller renders")
-
-
-def run(args) -> int:
-    models = None
-    if args.models:
-        models = []
-        for name in args.models:
-            models.extend(default_models() if name == "default" else [name])
-    out = args.out or (DEFAULT_OUT if not args.data else "report")
-    res = build_report(args.data or None, out, models=models, published=args.published, results=args.results,
-                       render=not args.no_render, quick=args.quick, show=args.show)
-    best = min(res["summary"], key=lambda r: r["median"])
-    print(f"wrote {res['index_md']} and {res['index_html']} ({len(res['figures'])} figures, "
-          f"{len(res['table'].materials)} materials × {len(res['table'].models)} models; best by median: "
-          f"{best['model']} {best['median']:.4g}) in {res['wall_seconds']:.0f} s")
-    return 0
