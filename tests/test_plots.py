@@ -293,3 +293,33 @@ def test_command_fits_what_results_lack(tmp_path, toy_merl, capsys, monkeypatch)
     assert "fitting toy-blinn to toy" in log
     rec = json.loads(log.strip().splitlines()[-1])
     assert calls == [("toy", TOY.name)] and rec["model"] == TOY.name and rec["params"] == TRUE
+
+
+def test_figures_leave_the_backend_and_rcparams_alone(tmp_path):
+    """Importing brdffit.plots and brdffit.report and drawing a figure choose no matplotlib backend, import no
+    pyplot and leave rcParams as they were (a notebook's inline backend keeps working). Run in a fresh
+    interpreter with a non-default backend selected first."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    code = """
+import json, sys
+import matplotlib
+matplotlib.use("svg")
+keys = ["font.size", "axes.titlesize", "axes.labelsize", "legend.fontsize"]
+before = {k: matplotlib.rcParams[k] for k in keys}
+import brdffit.plots, brdffit.report, brdffit.report.figures
+from brdffit import plots
+plots.save(plots.plot_ndf([0.3], gtr_gamma=()), sys.argv[1])
+print(json.dumps({"backend": matplotlib.get_backend(), "pyplot": "matplotlib.pyplot" in sys.modules,
+                  "rc_same": before == {k: matplotlib.rcParams[k] for k in keys}}))
+"""
+    png = tmp_path / "ndf.png"
+    root = Path(__file__).resolve().parents[1]
+    res = subprocess.run([sys.executable, "-c", code, str(png)], cwd=root, capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout.strip().splitlines()[-1])
+    assert out == {"backend": "svg", "pyplot": False, "rc_same": True}
+    assert mpimg.imread(png).shape[2] in (3, 4)

@@ -80,9 +80,6 @@ def build_row(name, reference_hdr, models, curve: str = "aces", exposure: float 
 def figure(rows: list[Row], out, lighting: str = "", de_max: float | None = None) -> Path:
     """Write the grid as a PNG: per material, a row of spheres (reference, then the models) and below each
     model its ΔE2000 heat map with the mean ΔE in the caption."""
-    import matplotlib
-
-    matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     ncol = 1 + max(len(r.models) for r in rows)

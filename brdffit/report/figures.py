@@ -3,19 +3,16 @@ ours vs published fits, and the per-material slices, lobes and sphere renders (`
 `brdffit.render.compare`).
 
 Every figure is a small PNG (dpi ≈ 100, palette-quantized when that is smaller), so a report folder stays a
-few MB even with its self-contained `index.html` (which embeds them again).
+few MB even with its self-contained `index.html` (which embeds them again). Figures are built with the object
+API (`matplotlib.figure.Figure`, no pyplot state), so no backend is chosen here.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
+from matplotlib.figure import Figure
 
 DPI = 100
 _PALETTE = (
@@ -76,7 +73,6 @@ def save(fig, path, dpi: int = DPI) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=dpi)
-    plt.close(fig)
     shrink_png(path)
     return path
 
@@ -92,7 +88,8 @@ def sorted_errors(materials, errors: dict, models, sort_model: str, style, path)
     order = sorted(materials, key=lambda m: errors.get((m, sort_model), np.inf))
     n = len(order)
     width = float(np.clip(6.0 + 0.1 * n, 9.0, 15.0))
-    fig, ax = plt.subplots(figsize=(width, 5.6), layout="constrained")
+    fig = Figure(figsize=(width, 5.6), layout="constrained")
+    ax = fig.subplots()
     x = np.arange(n)
     medians = {m: np.nanmedian([errors.get((k, m), np.nan) for k in order]) for m in models}
     vals = np.array([v for v in errors.values() if np.isfinite(v) and v > 0])
@@ -147,8 +144,8 @@ def half_vs_mirror(pairs, errors: dict, materials, classes: dict, path) -> Path 
     pairs = [p for p in pairs if any((m, p[0]) in errors and (m, p[1]) in errors for m in materials)]
     if not pairs:
         return None
-    fig, axes = plt.subplots(1, len(pairs), figsize=(4.3 * len(pairs) + 0.4, 5.1), layout="constrained",
-                             squeeze=False)
+    fig = Figure(figsize=(4.3 * len(pairs) + 0.4, 5.1), layout="constrained")
+    axes = fig.subplots(1, len(pairs), squeeze=False)
     for ax, (half, mirror) in zip(axes[0], pairs, strict=True):
         mats = [m for m in materials if np.isfinite(errors.get((m, half), np.nan))
                 and np.isfinite(errors.get((m, mirror), np.nan))]
@@ -182,7 +179,8 @@ def two_lobes(materials, errors: dict, classes: dict, path, one: str = "ggx", tw
     if not mats:
         return None
     present = [c for c in CLASS_COLOURS if any(classes.get(m) == c for m in mats)]
-    fig, ax = plt.subplots(figsize=(1.3 * len(present) + 3.2, 4.4), layout="constrained")
+    fig = Figure(figsize=(1.3 * len(present) + 3.2, 4.4), layout="constrained")
+    ax = fig.subplots()
     rng = np.random.default_rng(0)
     for i, cls in enumerate(present):
         r = np.array([errors[(m, two)] / errors[(m, one)] for m in mats if classes.get(m) == cls])
@@ -210,8 +208,8 @@ def published_scatter(pub_models, materials, errors, published, published_gb, pa
         return None
     ncol = min(4, len(panels))
     nrow = -(-len(panels) // ncol)
-    fig, axes = plt.subplots(nrow, ncol, figsize=(3.4 * ncol + 0.3, 3.5 * nrow + 0.5), layout="constrained",
-                             squeeze=False)
+    fig = Figure(figsize=(3.4 * ncol + 0.3, 3.5 * nrow + 0.5), layout="constrained")
+    axes = fig.subplots(nrow, ncol, squeeze=False)
     for ax in axes.ravel()[len(panels):]:
         ax.axis("off")
     for ax, model in zip(axes.ravel(), panels, strict=False):
