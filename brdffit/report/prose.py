@@ -125,10 +125,10 @@ def channel_scale_text(table) -> str:
     """The note on MERL's per-channel scale factors and the published fits, with the least-squares per-channel
     scales measured on this data."""
     scales = np.array([s for s in table.channel_scale.values() if all(np.isfinite(s)) and s[0] > 0])
-    note = ("**Channel scale.** A teammate found that the published fits' G and B channels look about 1.15× and "
-            "1.66× low against the NBRDF data — MERL's per-channel scale factors (DESIGN §6); the published fits "
-            "seem to have been made on data without them. So the published error is shown both as given and with "
-            "the published model's G, B output multiplied by (1.15, 1.66), and the comparison is fair both ways.")
+    note = ("**Channel scale.** MERL's data carries per-channel scale factors, G and B 1.15× and 1.66× relative "
+            "to R (DESIGN §6); a fit made to data without them has G and B that much lower than this data. So the "
+            "published error is shown both as given and with the published model's G, B output multiplied by "
+            "(1.15, 1.66), and the comparison is fair both ways.")
     if scales.size:
         rel_s = scales / scales[:, :1]
         note += (f" Check from this data: the least-squares per-channel scale that best matches each published fit "
