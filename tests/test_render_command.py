@@ -6,8 +6,9 @@ import json
 import numpy as np
 import pytest
 
+from brdffit.cli import render as command
 from brdffit.errors import BrdffitError
-from brdffit.render import command, compare, image
+from brdffit.render import compare, image
 
 
 def _args(*argv):
