@@ -78,3 +78,32 @@ def conductor(cos_i, eta, k):
 def conductor_f0(eta, k):
     """Normal-incidence conductor reflectance ((η − 1)² + k²)/((η + 1)² + k²)."""
     return ((eta - 1.0) ** 2 + k**2) / ((eta + 1.0) ** 2 + k**2)
+
+
+# ------------------------------------------------------------------------------------- Cook-Torrance form
+# Löw et al. 2012 (all four of their fitted models) use this form; see brdffit/models/low.py.
+
+
+def cook(eta, cos_i):
+    """Fresnel reflectance in the form of Cook & Torrance 1982 ('A reflectance model for computer graphics',
+    ToG 1(1), their Fresnel equation in g and c), as BBM's `fresnel::cook` (include/bbm/fresnel_cook.h)
+    evaluates it:
+
+        g = √max(0, η² + c² − 1),  a = (g − c)/(g + c),  b = (c (g + c) − 1)/(c (g − c) + 1),
+        F = max(0, ½ a² (1 + b²)),   c = cos θ (h·wi in a microfacet model).
+
+    For η ≥ 1 this is the exact unpolarised dielectric reflectance (= `dielectric`): F = 1 at c = 0 (η > 1),
+    ((η − 1)/(η + 1))² at c = 1, and 0 everywhere at η = 1. For η < 1, past the critical angle the clamp
+    gives g = 0, a = b = −1, F = 1 (total internal reflection). The square root and the division are guarded
+    so that values and tangents stay finite where η² + c² − 1 = 0 (η = 1 at c = 0).
+    """
+    c = jnp.asarray(cos_i)
+    eta = jnp.asarray(eta)
+    g2 = eta * eta + c * c - 1.0
+    live = g2 > 0
+    g = jnp.where(live, jnp.sqrt(jnp.where(live, g2, 1.0)), 0.0)
+    den_a = g + c
+    ok = den_a > 0
+    a = jnp.where(ok, (g - c) / jnp.where(ok, den_a, 1.0), 0.0)
+    b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0)
+    return jnp.maximum(0.5 * a * a * (1.0 + b * b), 0.0)

@@ -244,3 +244,60 @@ NDFS = {
     "gtr": (d_gtr, lambda_gtr),
 }
 NDF_PARAMS = {"phong": ("n",), "beckmann": ("alpha",), "ggx": ("alpha",), "gtr": ("alpha", "gamma")}
+
+
+# ==========================================================================================================
+# Löw et al. 2012 ABC distribution (used by `low-microfacet`, brdffit/models/low.py)
+#
+# Löw, Kronander, Ynnerman, Unger 2012, "BRDF models for accurate and efficient rendering of glossy
+# surfaces", ToG 31(1), Eq. 15: the microfacet distribution shaped like the ABC model of a surface's power
+# spectrum, D ∝ (1 + B (1 − cos θh))^(−C). BBM's `ndf::low` (include/ndf/low.h) evaluates the unnormalised
+# shape only (its scale A is a free parameter of the BRDF); `d_abc` below is the normalised NDF.
+# ==========================================================================================================
+
+_ABC_SERIES_B = 0.05  # below this B the normalisation is summed as a series (the closed form cancels)
+_ABC_SERIES_TERMS = 14  # B^14 < 1e-18 for B < 0.05
+
+
+def one_minus_cos(cos_t):
+    """1 − cos θ computed as sin²θ/(1 + cos θ) (no cancellation near cos θ = 1), for cos θ ∈ [−1, 1]."""
+    c = jnp.asarray(cos_t)
+    return _sin2(c) / jnp.maximum(1.0 + c, 1e-300)
+
+
+def abc_shape(cos_h, b, c):
+    """Unnormalised ABC shape S = (1 + B (1 − cos θh))^(−C) (Löw et al. 2012, Eq. 15 without A; BBM
+    include/ndf/low.h), as exp(−C log1p(B (1 − cos θh))); 0 for cos θh ≤ 0. S = 1 at cos θh = 1."""
+    cos_h = jnp.asarray(cos_h)
+    m, ch = _pos(cos_h)
+    return jnp.where(m, jnp.exp(-c * jnp.log1p(b * one_minus_cos(ch))), 0.0)
+
+
+def abc_norm(b, c):
+    """N = ∫ S(θh) cos θh dωh over the hemisphere, so that `d_abc` = S/N has unit projected area.
+
+    With μ = cos θh and t = 1 + B (1 − μ): N = 2π ∫₀¹ (1 + B(1 − μ))^(−C) μ dμ
+    = (2π/B²) [(1 + B) ∫₁^{1+B} t^(−C) dt − ∫₁^{1+B} t^(1−C) dt]
+    = (2π L/B²) [(1 + B) φ((1 − C) L) − φ((2 − C) L)],  L = ln(1 + B), φ(x) = (eˣ − 1)/x,
+    smooth through C = 1 and C = 2. For B < 0.05 the bracket cancels, and N is summed as the binomial series
+    N = 2π Σ_k (−C choose k) B^k / ((k + 1)(k + 2)) (14 terms) instead. N → π as B → 0 (a flat S = 1).
+    """
+    b = jnp.asarray(b, dtype=jnp.float64)
+    c = jnp.asarray(c, dtype=jnp.float64)
+    small = b < _ABC_SERIES_B
+    bl = jnp.where(small, 1.0, b)
+    L = jnp.log1p(bl)
+    closed = 2.0 * jnp.pi * L / (bl * bl) * ((1.0 + bl) * _expm1_over_x((1.0 - c) * L) - _expm1_over_x((2.0 - c) * L))
+    bs = jnp.where(small, b, 0.0)
+    term = jnp.ones_like(bs * c)  # (−C choose k) B^k, k = 0
+    total = term / 2.0
+    for k in range(1, _ABC_SERIES_TERMS):
+        term = term * (-c - (k - 1)) / k * bs
+        total = total + term / ((k + 1) * (k + 2))
+    return jnp.where(small, 2.0 * jnp.pi * total, closed)
+
+
+def d_abc(cos_h, b, c):
+    """Normalised ABC distribution D = S/N (∫ D cos θh dω = 1): S = `abc_shape`, N = `abc_norm`. Löw et al.
+    do not give a Smith Λ for it (their model uses the V-groove G), so none is defined here."""
+    return abc_shape(cos_h, b, c) / abc_norm(b, c)
