@@ -101,16 +101,11 @@ def test_values_of_known_lines(published_dir):
 
 def test_load_published_reports_unmapped(published_dir):
     pub = load_published(published_dir)
-    assert len(pub) == 7 * 86
+    assert len(pub) == 7 * 86 + 2 * 100  # Ngan's and Löw's E1 fits (both made with the Ngan metric)
     assert pub[("gold-metallic-paint", "ward")]["alpha"] > 0
-    assert len(pub.unmapped) == 7 * 100  # the Löw and Bagher files: reported, not errors
-    assert {f.model for f in pub.unmapped} == {
-        "Bagher",
-        "LowAshikhminShirley",
-        "LowCookTorrance",
-        "LowMicrofacetFit",
-        "LowSmooth",
-    }
+    assert len(pub.by_metric["low-e2"]) == 4 * 100  # Löw's E2 fits
+    assert len(pub.unmapped) == 100  # the Bagher file: reported, not an error
+    assert {f.model for f in pub.unmapped} == {"Bagher"}
     bagher = next(f for f in pub.unmapped if f.model == "Bagher")
     assert len(bagher.fields["eta"]) == 2 and len(bagher.fields["eta"][0]) == 3  # nested lists parse
     assert isinstance(bagher.fields["c"][0], float)
@@ -172,7 +167,7 @@ def test_mapping_errors_name_the_line():
     (fit,) = parse_fit_text("m = NganWard(albedo = 1, roughness = [1, 2, 3])\n", "f.fit")
     with pytest.raises(DataError, match=r"roughness is \[1\.0, 2\.0, 3\.0\]; expected a number"):
         to_registry(fit)
-    (fit,) = parse_fit_text("m = LowSmooth(A = 1)\n", "f.fit")
+    (fit,) = parse_fit_text("m = Bagher(c = 1)\n", "f.fit")
     assert to_registry(fit) is None
 
 

@@ -11,8 +11,9 @@ Sources: Ngan, Durand, Matusik 2005, "Experimental Analysis of BRDF Models" (7 m
 
 The expected shape of an entry is `Aggregate(Lambertian(albedo = ...), Model(field = ..., ...))` or a bare
 `Model(...)`. The text is tokenized and parsed by hand — never evaluated. `to_registry` maps the seven Ngan
-model classes onto registry names and parameter names (DESIGN.md §4); other classes (Löw's, Bagher's) are
-not mappable and are reported, not refused.
+model classes (DESIGN.md §4) and Löw's four (docs/formats.md) onto registry names and parameter names, and
+`fit_metric` says which error metric each fit was made with; other classes (Bagher's) are not mappable and are
+reported, not refused.
 """
 
 from __future__ import annotations
@@ -38,7 +39,25 @@ NGAN_CLASSES: dict[str, tuple[str, dict[str, str]]] = {
     ),
     "NganHe": ("he", {"albedo": "ks", "roughness": "sigma", "autocorrelation": "tau", "eta": "eta"}),
 }
-RGB_PARAMS = ("kd", "ks")
+RGB_PARAMS = ("kd", "ks", "A")
+
+# Löw et al. 2012 classes (their supplemental fits as BBM defines them: include/bsdfmodel/low.h, lowsmooth.h;
+# brdffit/models/low.py) -> (registry name, {published field -> our parameter}). No unit conversions: the
+# fields mean the same in both (IORs are IORs; LowAshikhminShirley's `fresnelReflectance` is an IOR in BBM).
+LOW_CLASSES: dict[str, tuple[str, dict[str, str]]] = {
+    "LowSmooth": ("low-smooth", {"A": "A", "B": "B", "C": "C", "eta": "eta"}),
+    "LowMicrofacetFit": ("low-microfacet", {"A": "A", "B": "B", "C": "C", "eta": "eta"}),
+    "LowCookTorrance": ("low-cook-torrance", {"albedo": "ks", "roughness": "m", "eta": "eta"}),
+    "LowAshikhminShirley": (
+        "low-ashikhmin-shirley",
+        {"albedo": "ks", "sharpness": "n", "fresnelReflectance": "eta"},
+    ),
+}
+# Löw et al. 2012's two error metrics: E1 the cosine-weighted L2 of Ngan et al. (our "ngan"), E2 the
+# cosine-weighted log error (our "low-e2", brdffit/metrics.py). A Löw file says which by its name: *_E1.fit
+# or *_E2.fit.
+LOW_FILE_METRICS = {"E1": "ngan", "E2": "low-e2"}
+_LOW_FILE = re.compile(r"_(E[12])$")
 
 
 # ------------------------------------------------------------------------------------------------- tokens
@@ -248,10 +267,26 @@ def _number_or_rgb(v, what: str, where: str, rgb: bool):
     raise DataError(f"{where}: {what} is {v!r}; expected {expected}")
 
 
+def fit_metric(fit: PublishedFit) -> str | None:
+    """The metric a published fit was made with (a brdffit.metrics.METRICS name): "ngan" for Ngan et al.'s
+    fits, "ngan" (E1) or "low-e2" (E2) for Löw et al.'s by the file name, None for a class without a model."""
+    if fit.model in NGAN_CLASSES:
+        return "ngan"
+    if fit.model in LOW_CLASSES:
+        m = _LOW_FILE.search(Path(fit.path).stem)
+        if m is None:
+            raise DataError(
+                f"{fit.where}: {fit.model} is a Löw et al. 2012 fit but the file name does not say its metric; "
+                "expected a name ending in _E1.fit (Ngan's L2) or _E2.fit (Löw's log error)"
+            )
+        return LOW_FILE_METRICS[m.group(1)]
+    return None
+
+
 def to_registry(fit: PublishedFit) -> tuple[str, dict] | None:
-    """(registry model name, params) for an Ngan fit — params name -> float or [r, g, b], with `kd` from the
-    Lambertian albedo (0 without one) — or None for a class that has no registry model (Löw, Bagher)."""
-    entry = NGAN_CLASSES.get(fit.model)
+    """(registry model name, params) for an Ngan or Löw fit — params name -> float or [r, g, b], with `kd`
+    from the Lambertian albedo (0 without one) — or None for a class that has no registry model (Bagher)."""
+    entry = NGAN_CLASSES.get(fit.model) or LOW_CLASSES.get(fit.model)
     if entry is None:
         return None
     name, names = entry
@@ -271,17 +306,22 @@ def to_registry(fit: PublishedFit) -> tuple[str, dict] | None:
 
 
 class PublishedSet(dict):
-    """dict (material, registry model name) -> params; `unmapped` lists the fits without a registry model."""
+    """dict (material, registry model name) -> params of the fits made with the Ngan metric (Ngan et al.'s,
+    Löw's E1); `by_metric[metric]` is the same mapping per metric for every mapped fit ("ngan", "low-e2"),
+    `sources[(material, model, metric)]` its file:line; `unmapped` lists the fits without a registry model."""
 
     def __init__(self):
         super().__init__()
         self.unmapped: list[PublishedFit] = []
         self.where: dict[tuple[str, str], str] = {}
+        self.by_metric: dict[str, dict[tuple[str, str], dict]] = {}
+        self.sources: dict[tuple[str, str, str], str] = {}
 
 
 def load_published(directory) -> PublishedSet:
-    """Every mappable fit of the `.fit` files in a directory (sorted by name): (material, model) -> params.
-    Unmappable fits are listed in `.unmapped`; the same (material, model) twice is a `DataError`."""
+    """Every mappable fit of the `.fit` files in a directory (sorted by name): (material, model) -> params,
+    per metric in `.by_metric`. Unmappable fits are listed in `.unmapped`; the same (material, model, metric)
+    twice is a `DataError`."""
     directory = Path(directory)
     if not directory.is_dir():
         raise DataError(f"{directory}: not a directory; expected a folder of published .fit files")
@@ -296,8 +336,15 @@ def load_published(directory) -> PublishedSet:
                 out.unmapped.append(fit)
                 continue
             key = (fit.material, mapped[0])
-            if key in out:
-                raise DataError(f"{fit.where}: {key[0]} / {key[1]} already given at {out.where[key]}")
-            out[key] = mapped[1]
-            out.where[key] = fit.where
+            metric = fit_metric(fit)
+            table = out.by_metric.setdefault(metric, {})
+            if key in table:
+                raise DataError(
+                    f"{fit.where}: {key[0]} / {key[1]} already given at {out.sources[key + (metric,)]}"
+                )
+            table[key] = mapped[1]
+            out.sources[key + (metric,)] = fit.where
+            if metric == "ngan":
+                out[key] = mapped[1]
+                out.where[key] = fit.where
     return out
