@@ -38,7 +38,7 @@ local frame (normal +z), h = (wi + wo)/|wi + wo|, Ip, Op the projections of wi, 
 
 Energy: only `low-ashikhmin-shirley` promises albedo ≤ 1 (for ks ≤ 1: F ≤ 1 for η ≥ 1, and Ashikhmin-
 Shirley's lobe has albedo ≤ 1 at F = 1). The ABC lobes are unnormalised (A carries the scale) and the
-Cook-Torrance variant's albedo reaches ~4.
+Cook-Torrance variant's albedo is 4 F at small m (3.84 at m = 0.05, η = 100, normal incidence; tests).
 """
 
 from __future__ import annotations
@@ -59,6 +59,22 @@ INF = math.inf
 
 def _rgb(x):
     return jnp.broadcast_to(x[..., None], x.shape + (3,))
+
+
+def _sin2_h(h):
+    """sin²θh = h_x² + h_y² of the unit half vector (accurate near the peak, unlike 1 − cos²θh)."""
+    return jnp.minimum(h[..., 0] ** 2 + h[..., 1] ** 2, 1.0)
+
+
+def _cos_pow(h, n):
+    """cos^n θh of the unit half vector, for n up to 1e6 without loss: exp(½ n log1p(−sin²θh)) near the
+    peak (cos²θh ≥ ½, where log cos θh would lose the digits of 1 − cos θh), exp(n log cos θh) elsewhere;
+    0 for cos θh ≤ 0."""
+    hz = h[..., 2]
+    near = hz * hz >= 0.5
+    log_near = 0.5 * jnp.log1p(-jnp.where(near, _sin2_h(h), 0.0))
+    log_far = jnp.log(jnp.where(near | (hz <= 0), 1.0, hz))
+    return jnp.where(hz > 0, jnp.exp(n * jnp.where(near, log_near, log_far)), 0.0)
 
 
 # Bounds contain every published value (low_*_E1.fit, low_*_E2.fit; ranges in docs/formats.md) with margin.
@@ -108,7 +124,7 @@ def low_microfacet_lobe(p, wi, wo):
     S(θh) G_vgroove F_cook(η, h·wi) / (π cos θi cos θo), S = (1 + B (1 − cos θh))^(−C) unnormalised
     (`brdffit.terms.ndf.abc_shape`). BBM evaluates F at ½(wi·h + wo·h), which equals h·wi."""
     m, ci, co, h, hwi = microfacet_frame(wi, wo)
-    s = nd.abc_shape(h[..., 2], p["B"], p["C"])
+    s = nd.abc_shape(h[..., 2], p["B"], p["C"], sin2_h=_sin2_h(h))
     g = sh.g_vgroove(wi, wo, h)
     v = s * g * fr.cook(p["eta"], hwi) / (jnp.pi * ci * co)
     return _rgb(jnp.where(m, v, 0.0))
@@ -133,11 +149,18 @@ def low_cook_torrance_lobe(p, wi, wo):
     """Cook-Torrance as in Löw et al. 2012's fits (BBM include/bsdfmodel/low.h `lowcooktorrance` =
     include/bsdfmodel/cooktorrance.h): exp(−tan²θh/m²)/(m² cos⁴θh) · G_vgroove · F_cook(η, h·wi) /
     (π cos θi cos θo). The unnormalised Beckmann term is π D_Beckmann (`brdffit.terms.ndf.d_beckmann`), so
-    this is D_Beckmann G F / (cos θi cos θo)."""
+    this is D_Beckmann G F / (cos θi cos θo).
+
+    tan²θh is taken as (h_x² + h_y²)/h_z² and the term as exp(−tan²θh/m² − 4 ln cos θh)/m², guarded so that
+    it underflows to 0 (value and tangent) instead of 0/0 at grazing half vectors."""
     m, ci, co, h, hwi = microfacet_frame(wi, wo)
-    d = nd.d_beckmann(h[..., 2], p["m"])
+    hz = jnp.where(h[..., 2] > 0, h[..., 2], 1.0)
+    m2 = p["m"] ** 2
+    e = -_sin2_h(h) / (hz * hz) / m2 - 4.0 * jnp.log(hz)
+    live = m & (h[..., 2] > 0) & (e > -745.0)
+    d = jnp.where(live, jnp.exp(jnp.where(live, e, 0.0)), 0.0) / m2
     g = sh.g_vgroove(wi, wo, h)
-    v = d * g * fr.cook(p["eta"], hwi) / (ci * co)
+    v = d * g * fr.cook(p["eta"], hwi) / (jnp.pi * ci * co)
     return _rgb(jnp.where(m, v, 0.0))
 
 
@@ -158,14 +181,16 @@ LOW_COOK_TORRANCE = register(
 def low_ashikhmin_shirley_lobe(p, wi, wo):
     """Ashikhmin & Shirley 2000 isotropic specular term with the Cook-Torrance Fresnel of an IOR, as in Löw
     et al. 2012's fits (BBM include/bsdfmodel/low.h `lowashikhminshirley`, include/bsdfmodel/
-    ashikhminshirley.h): (n + 1)/(8π) cos^n θh F_cook(η, h·wi) / ((h·wi) max(cos θi, cos θo)).
+    ashikhminshirley.h): (n + 1)/(8π) cos^n θh F_cook(η, h·wi) / ((h·wi) max(cos θi, cos θo)), cos^n θh
+    by `_cos_pow` (no loss near the peak for n up to 1e6).
 
     Energy conserving for ks ≤ 1: F_cook ≤ 1 for η ≥ 1, and with dωo = 4 (h·wi) dωh the albedo is
     ≤ ∫ (n + 1)/(2π) cos^n θh dωh = 1 (as for `ashikhmin-shirley`)."""
     m, ci, co, h, _ = microfacet_frame(wi, wo)
     hwi = jnp.where(m, dot(h, wi), 1.0)
     n = p["n"]
-    v = (n + 1.0) / (8.0 * jnp.pi) * nd.safe_pow(h[..., 2], n) * fr.cook(p["eta"], hwi)
+    cos_n = _cos_pow(h, n)
+    v = (n + 1.0) / (8.0 * jnp.pi) * cos_n * fr.cook(p["eta"], hwi)
     v = v / (hwi * jnp.maximum(ci, co))
     return _rgb(jnp.where(m, v, 0.0))
 

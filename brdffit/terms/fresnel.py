@@ -95,7 +95,7 @@ def cook(eta, cos_i):
     For η ≥ 1 this is the exact unpolarised dielectric reflectance (= `dielectric`): F = 1 at c = 0 (η > 1),
     ((η − 1)/(η + 1))² at c = 1, and 0 everywhere at η = 1. For η < 1, past the critical angle the clamp
     gives g = 0, a = b = −1, F = 1 (total internal reflection). The square root and the division are guarded
-    so that values and tangents stay finite where η² + c² − 1 = 0 (η = 1 at c = 0).
+    so that values and tangents stay finite where η² + c² − 1 = 0; at η = 1, c = 0 (no limit there) F = 0.
     """
     c = jnp.asarray(cos_i)
     eta = jnp.asarray(eta)
@@ -104,6 +104,7 @@ def cook(eta, cos_i):
     g = jnp.where(live, jnp.sqrt(jnp.where(live, g2, 1.0)), 0.0)
     den_a = g + c
     ok = den_a > 0
-    a = jnp.where(ok, (g - c) / jnp.where(ok, den_a, 1.0), 0.0)
+    # g + c = 0 only at g = c = 0: the limit c → 0 is a = −1 (TIR) for η < 1 and a = 0 along η = 1
+    a = jnp.where(ok, (g - c) / jnp.where(ok, den_a, 1.0), jnp.where(eta < 1.0, -1.0, 0.0))
     b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0)
     return jnp.maximum(0.5 * a * a * (1.0 + b * b), 0.0)

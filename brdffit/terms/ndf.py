@@ -259,18 +259,17 @@ _ABC_SERIES_B = 0.05  # below this B the normalisation is summed as a series (th
 _ABC_SERIES_TERMS = 14  # B^14 < 1e-18 for B < 0.05
 
 
-def one_minus_cos(cos_t):
-    """1 − cos θ computed as sin²θ/(1 + cos θ) (no cancellation near cos θ = 1), for cos θ ∈ [−1, 1]."""
-    c = jnp.asarray(cos_t)
-    return _sin2(c) / jnp.maximum(1.0 + c, 1e-300)
-
-
-def abc_shape(cos_h, b, c):
+def abc_shape(cos_h, b, c, sin2_h=None):
     """Unnormalised ABC shape S = (1 + B (1 − cos θh))^(−C) (Löw et al. 2012, Eq. 15 without A; BBM
-    include/ndf/low.h), as exp(−C log1p(B (1 − cos θh))); 0 for cos θh ≤ 0. S = 1 at cos θh = 1."""
+    include/ndf/low.h), as exp(−C log1p(B (1 − cos θh))); 0 for cos θh ≤ 0. S = 1 at cos θh = 1.
+
+    With `sin2_h` (sin²θh, e.g. h_x² + h_y² of a unit half vector) 1 − cos θh is taken as sin²θh/(1 + cos θh),
+    which keeps its relative accuracy near the peak (1 − cos θh itself cancels there, and with B up to 1e8
+    that error would reach S)."""
     cos_h = jnp.asarray(cos_h)
     m, ch = _pos(cos_h)
-    return jnp.where(m, jnp.exp(-c * jnp.log1p(b * one_minus_cos(ch))), 0.0)
+    x = 1.0 - ch if sin2_h is None else jnp.asarray(sin2_h) / (1.0 + ch)
+    return jnp.where(m, jnp.exp(-c * jnp.log1p(b * x)), 0.0)
 
 
 def abc_norm(b, c):
