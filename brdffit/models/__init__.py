@@ -23,3 +23,4 @@ from brdffit.models import microfacet  # noqa: E402, F401
 from brdffit.models import he  # noqa: E402, F401
 from brdffit.models import oren_nayar  # noqa: E402, F401
 from brdffit.models import disney  # noqa: E402, F401
+from brdffit.models import renderer  # noqa: E402, F401

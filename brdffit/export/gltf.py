@@ -1,0 +1,152 @@
+"""glTF 2.0: a minimal valid `.gltf` (one UV-sphere mesh, its material, embedded buffer) per fit
+(docs/export.md, "glTF 2.0").
+
+The material is core metallic-roughness plus KHR_materials_specular; `evaluate` is the glTF 2.0 Appendix B
+BRDF with that extension (`brdffit.models.renderer.gltf_pbr_eval`). Forms:
+- `gltf-pbr` → its own params: exact.
+- `lambert` → baseColor = kd, metallic 0, specularFactor 0 (no specular lobe, and the diffuse weight
+  1 − max F is 1): exact where kd ≤ 1 (glTF clamps colours into [0, 1]).
+- `ggx` → dielectric: baseColor = kd, roughness = √α, specularFactor = max_c ks (our F90 = ks per channel, glTF's
+  dielectric F90 = specularFactor), specularColorFactor = ks·f0 / (0.04 · specularFactor) (so F0 = ks·f0);
+  approximate: glTF weights the diffuse by 1 − max F, uses the separable Smith G and a grey F90.
+- `mitsuba-roughconductor` → metal: metallic 1, baseColor = specular_reflectance · F_conductor(1; η, k)
+  (Schlick's F0 from the conductor's normal-incidence reflectance), roughness = √α; approximate (Schlick vs.
+  conductor Fresnel).
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+
+import numpy as np
+
+from brdffit.export.base import CannotExpress, Exported, rgb
+from brdffit.models import get_model
+from brdffit.models.renderer import GLTF_DIELECTRIC_F0, gltf_pbr_eval
+from brdffit.terms import fresnel as fr
+
+EXTENSION = "gltf"
+MODELS = ("gltf-pbr", "lambert", "ggx", "mitsuba-roughconductor")
+SPECULAR_EXT = "KHR_materials_specular"
+
+
+def _gltf(base_color, metallic, roughness, specular, specular_color, notes=()) -> Exported:
+    p = {
+        "base_color": np.clip(np.asarray(rgb(base_color)), 0.0, 1.0),
+        "metallic": float(np.clip(metallic, 0.0, 1.0)),
+        "roughness": float(np.clip(roughness, 0.0, 1.0)),
+        "specular": float(np.clip(specular, 0.0, 1.0)),
+        "specular_color": np.maximum(np.asarray(rgb(specular_color)), 0.0),
+    }
+    model = get_model("gltf-pbr")
+    params = model.params_from(p)
+    return Exported(p, lambda wi, wo: gltf_pbr_eval(params, wi, wo), tuple(notes))
+
+
+def express(model_name: str, params: dict) -> Exported:
+    p = {k: np.asarray(v, np.float64) for k, v in params.items()}
+    if model_name == "gltf-pbr":
+        return _gltf(p["base_color"], p["metallic"], p["roughness"], p["specular"], p["specular_color"])
+    if model_name == "lambert":
+        return _gltf(p["kd"], 0.0, 1.0, 0.0, 1.0)
+    if model_name == "ggx":
+        ks = np.broadcast_to(p["ks"], (3,))
+        s = float(min(np.max(ks), 1.0))
+        sc = ks * float(p["f0"]) / (GLTF_DIELECTRIC_F0 * s) if s > 0 else np.ones(3)
+        return _gltf(
+            p["kd"],
+            0.0,
+            np.sqrt(min(float(p["alpha"]), 1.0)),
+            s,
+            sc,
+            ("diffuse weighted by 1 - max F", "separable Smith G", "grey dielectric F90 = max(ks)"),
+        )
+    if model_name == "mitsuba-roughconductor":
+        f0 = np.asarray(fr.conductor(1.0, p["eta"], p["k"])) * p["specular_reflectance"]
+        return _gltf(f0, 1.0, np.sqrt(min(float(p["alpha"]), 1.0)), 1.0, 1.0, ("Schlick F0 from conductor F(0)",))
+    raise CannotExpress(f"format gltf cannot express model {model_name!r}; it can express: {', '.join(MODELS)}")
+
+
+def uv_sphere(n_lat: int = 32, n_lon: int = 64):
+    """Unit sphere: positions = normals (V, 3) float32 and triangle indices (F·3,) uint16, counter-clockwise
+    seen from outside (glTF's front faces)."""
+    th = np.linspace(0.0, np.pi, n_lat + 1)
+    ph = np.linspace(0.0, 2 * np.pi, n_lon + 1)
+    t, q = np.meshgrid(th, ph, indexing="ij")
+    pos = np.stack([np.sin(t) * np.sin(q), np.cos(t), np.sin(t) * np.cos(q)], -1).reshape(-1, 3)
+    idx = []
+    w = n_lon + 1
+    for i in range(n_lat):
+        for j in range(n_lon):
+            a, b = i * w + j, (i + 1) * w + j
+            if i > 0:
+                idx.append((a, b, a + 1))
+            if i < n_lat - 1:
+                idx.append((a + 1, b, b + 1))
+    return pos.astype(np.float32), np.asarray(idx, np.uint16).reshape(-1)
+
+
+def to_gltf(exported: Exported, name: str) -> dict:
+    """The glTF 2.0 JSON document (dict)."""
+    p = exported.spec
+    pos, idx = uv_sphere()
+    blob_pos = pos.tobytes()
+    blob_idx = idx.tobytes()
+    pad = (-len(blob_pos)) % 4
+    data = blob_pos + blob_pos + b"\0" * pad + blob_idx  # normals = positions on the unit sphere
+    uri = "data:application/octet-stream;base64," + base64.b64encode(data).decode("ascii")
+    n = len(blob_pos)
+    material = {
+        "name": name,
+        "pbrMetallicRoughness": {
+            "baseColorFactor": [float(c) for c in p["base_color"]] + [1.0],
+            "metallicFactor": p["metallic"],
+            "roughnessFactor": p["roughness"],
+        },
+        "extensions": {
+            SPECULAR_EXT: {
+                "specularFactor": p["specular"],
+                "specularColorFactor": [float(c) for c in p["specular_color"]],
+            }
+        },
+    }
+    return {
+        "asset": {"version": "2.0", "generator": "brdffit export (docs/export.md)"},
+        "extensionsUsed": [SPECULAR_EXT],
+        "scene": 0,
+        "scenes": [{"nodes": [0]}],
+        "nodes": [{"mesh": 0, "name": name}],
+        "meshes": [
+            {
+                "name": "sphere",
+                "primitives": [{"attributes": {"POSITION": 0, "NORMAL": 1}, "indices": 2, "material": 0, "mode": 4}],
+            }
+        ],
+        "materials": [material],
+        "accessors": [
+            {
+                "bufferView": 0,
+                "componentType": 5126,
+                "count": len(pos),
+                "type": "VEC3",
+                "min": [float(v) for v in pos.min(0)],
+                "max": [float(v) for v in pos.max(0)],
+            },
+            {"bufferView": 1, "componentType": 5126, "count": len(pos), "type": "VEC3"},
+            {"bufferView": 2, "componentType": 5123, "count": len(idx), "type": "SCALAR"},
+        ],
+        "bufferViews": [
+            {"buffer": 0, "byteOffset": 0, "byteLength": n, "target": 34962},
+            {"buffer": 0, "byteOffset": n, "byteLength": n, "target": 34962},
+            {"buffer": 0, "byteOffset": 2 * n + pad, "byteLength": len(blob_idx), "target": 34963},
+        ],
+        "buffers": [{"byteLength": len(data), "uri": uri}],
+    }
+
+
+def write(path, exported: Exported, name: str) -> None:
+    with open(path, "w", encoding="utf-8") as fh:
+        json.dump(to_gltf(exported, name), fh, indent=1)
+        fh.write("\n")
+

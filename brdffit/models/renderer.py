@@ -1,0 +1,154 @@
+"""Renderer-native models: BRDFs defined exactly as a renderer defines a material, so that a fit exports to that
+renderer without approximation (docs/export.md).
+
+- `mitsuba-roughconductor`: Mitsuba 3's `roughconductor` plugin with `distribution="ggx"` (Mitsuba 3
+  documentation, plugin reference "Rough conductor material"; Walter et al. 2007, Eqs. 20, 33, 34):
+
+      f = specular_reflectance ⊙ D_GGX(h; α) G1(wi) G1(wo) F_conductor(wi·h; η, k) / (4 cos θi cos θo),
+
+  separable Smith shadowing G1(w) = 1/(1 + Λ_GGX(w)) (Walter et al. 2007, Eq. 34), exact unpolarised
+  conductor Fresnel with RGB η, k (`brdffit.terms.fresnel.conductor`), no diffuse term. Linear in the RGB
+  `specular_reflectance` (the fitter's albedo); α, η (RGB), k (RGB) are shape params.
+- `gltf-pbr`: the glTF 2.0 metallic-roughness BRDF (glTF 2.0 specification, Appendix B "BRDF
+  Implementation") with KHR_materials_specular (ratified extension, "Implementation" section):
+
+      α = roughness², Spec = D_GGX(h; α) G1(wi) G1(wo) / (4 |n·wi| |n·wo|)  (separable Smith, App. B.3.2),
+      S = (1 − |wo·h|)⁵,
+      dielectric_fresnel = min(0.04 · specular_color, 1) · specular + (specular − min(...) · specular) · S,
+      dielectric = dielectric_fresnel · Spec + (1 − max_c dielectric_fresnel) · base_color/π,
+      metal = (base_color + (1 − base_color) S) · Spec,
+      f = (1 − metallic) · dielectric + metallic · metal.
+
+  The default IOR 1.5 (F0 = 0.04) is kept; `specular_color` may exceed 1 (the product with 0.04 is clamped to
+  1, as the extension says). No parameter enters linearly (Schlick's F90 and the (1 − max F) diffuse weight
+  make every colour affine), so this is a plain `Model`: every parameter is a shape parameter.
+
+Neither is in the DESIGN.md §4 fitted set (`fitted=False`: the report does not run them), but both can be
+fitted with `brdffit fit --model NAME` where the engine supports their parameters.
+"""
+
+from __future__ import annotations
+
+import inspect
+
+import jax.numpy as jnp
+
+from brdffit.geometry import above, dot, half_vector
+from brdffit.models.base import LinearModel, Model, Param, linear_model, register
+from brdffit.terms import fresnel as fr
+from brdffit.terms import ndf as nd
+from brdffit.terms import shadowing as sh
+
+# --------------------------------------------------------------------------------------- Mitsuba 3
+
+SPECULAR_REFLECTANCE = Param(
+    "specular_reflectance", 0.0, float("inf"), 1.0, rgb=True, doc="Mitsuba specular_reflectance (RGB scale)"
+)
+MITSUBA_SHAPE = (
+    Param("alpha", 0.001, 1.5, 0.2, doc="GGX roughness α (Mitsuba `alpha`, not perceptual roughness)"),
+    Param("eta", 0.01, 10.0, 0.2, rgb=True, doc="real part η of the conductor's complex index (RGB)"),
+    Param("k", 0.0, 20.0, 3.0, rgb=True, doc="extinction k of the conductor's complex index (RGB)"),
+)
+
+
+def _frame(wi, wo):
+    """(mask, cos θi, cos θo, h, wi·h) with safe stand-ins where a direction is below the horizon."""
+    ci, co = wi[..., 2], wo[..., 2]
+    m = (ci > 0) & (co > 0)
+    h = jnp.where(m[..., None], half_vector(wi, wo), jnp.array([0.0, 0.0, 1.0]))
+    hwi = jnp.where(m, jnp.clip(dot(h, wi), 0.0, 1.0), 1.0)
+    return m, jnp.where(m, ci, 1.0), jnp.where(m, co, 1.0), h, hwi
+
+
+def ggx_separable(alpha, wi, wo):
+    """(mask, D_GGX G1(wi) G1(wo) / (4 cos θi cos θo), wi·h): the GGX lobe with separable Smith shadowing
+    (Walter et al. 2007, Eqs. 20, 33, 34), shape (...), 0 where masked."""
+    m, ci, co, h, hwi = _frame(wi, wo)
+    g = sh.g2_separable(nd.lambda_ggx(ci, alpha), nd.lambda_ggx(co, alpha))
+    v = nd.d_ggx(h[..., 2], alpha) * g / (4.0 * ci * co)
+    return m, jnp.where(m, v, 0.0), hwi
+
+
+def mitsuba_roughconductor_lobe(p, wi, wo):
+    """Per unit specular_reflectance: D_GGX G1 G1 F_conductor(wi·h; η, k)/(4 cos θi cos θo), (..., 3)."""
+    m, v, hwi = ggx_separable(p["alpha"], wi, wo)
+    f = fr.conductor(hwi[..., None], p["eta"], p["k"])
+    return jnp.where(m[..., None], v[..., None] * f, 0.0)
+
+
+def _no_diffuse_linear_model(name, shape_params, lobe_fn, summary, albedo, **kw) -> LinearModel:
+    """`albedo ⊙ lobe` without a kd term, through `linear_model(..., diffuse=False)` where base.py has it;
+    otherwise the same model built here (params: albedo, then the shape params; zero below the horizon)."""
+    if "diffuse" in inspect.signature(linear_model).parameters:
+        return linear_model(name, shape_params, lobe_fn, summary, lobe_albedos=(albedo,), diffuse=False, **kw)
+
+    def eval_fn(p, wi, wo):
+        return jnp.where(above(wi, wo)[..., None], p[albedo.name] * lobe_fn(p, wi, wo), 0.0)
+
+    return LinearModel(
+        name=name,
+        params=(albedo,) + tuple(shape_params),
+        eval_fn=eval_fn,
+        summary=summary,
+        lobe_fn=lobe_fn,
+        shape_params=tuple(shape_params),
+        lobe_albedos=(albedo,),
+        **kw,
+    )
+
+
+MITSUBA_ROUGHCONDUCTOR = register(
+    _no_diffuse_linear_model(
+        "mitsuba-roughconductor",
+        MITSUBA_SHAPE,
+        mitsuba_roughconductor_lobe,
+        "Mitsuba 3 roughconductor (GGX): specular_reflectance D G1 G1 F_conductor(η, k)/(4 cosθi cosθo).",
+        SPECULAR_REFLECTANCE,
+        rgb_lobe=True,
+        energy_conserving=True,
+        fitted=False,
+        tags=("renderer", "mitsuba"),
+    )
+)
+
+
+# --------------------------------------------------------------------------------------- glTF 2.0
+
+GLTF_PARAMS = (
+    Param("base_color", 0.0, 1.0, 0.5, rgb=True, doc="glTF baseColorFactor (linear RGB)"),
+    Param("metallic", 0.0, 1.0, 0.0, doc="glTF metallicFactor"),
+    Param("roughness", 0.0, 1.0, 0.5, doc="glTF roughnessFactor (perceptual; α = roughness²)"),
+    Param("specular", 0.0, 1.0, 1.0, doc="KHR_materials_specular specularFactor (dielectric F90)"),
+    Param("specular_color", 0.0, 25.0, 1.0, rgb=True, doc="KHR_materials_specular specularColorFactor"),
+)
+GLTF_DIELECTRIC_F0 = 0.04  # ((1 − ior)/(1 + ior))² at the default ior = 1.5 (glTF 2.0 App. B)
+
+
+def gltf_pbr_eval(p, wi, wo):
+    """The glTF 2.0 metallic-roughness BRDF with KHR_materials_specular (see the module docstring), (..., 3)."""
+    a = p["roughness"] ** 2
+    m, spec, _ = ggx_separable(a, wi, wo)
+    # App. B uses VdotH; for the reflection half vector wo·h = wi·h
+    _, _, _, h, hwo = _frame(wo, wi)
+    s5 = ((1.0 - hwo) ** 5)[..., None]
+    c = p["base_color"]
+    f0 = jnp.minimum(GLTF_DIELECTRIC_F0 * p["specular_color"], 1.0) * p["specular"]
+    fd = f0 + (p["specular"] - f0) * s5
+    dielectric = fd * spec[..., None] + (1.0 - jnp.max(fd, axis=-1, keepdims=True)) * c / jnp.pi
+    metal = (c + (1.0 - c) * s5) * spec[..., None]
+    f = (1.0 - p["metallic"]) * dielectric + p["metallic"] * metal
+    return jnp.where(m[..., None], f, 0.0)
+
+
+GLTF_PBR = register(
+    Model(
+        name="gltf-pbr",
+        params=GLTF_PARAMS,
+        eval_fn=gltf_pbr_eval,
+        summary="glTF 2.0 metallic-roughness BRDF (App. B) with KHR_materials_specular; α = roughness².",
+        reciprocal=True,
+        energy_conserving=False,
+        fitted=False,
+        tags=("renderer", "gltf"),
+    )
+)
