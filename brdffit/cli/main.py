@@ -4,6 +4,8 @@
     brdffit plot fresnel|ndf|lobe|slice ... --out FILE.png
     brdffit render DATA --model NAME ... --out FILE.png
     brdffit models
+    brdffit export RESULTS.jsonl [--material M] [--model NAME] --format mitsuba|mtlx|gltf|merl --out DIR
+    brdffit convert IN.h5|RESULTS.jsonl OUT.binary [--material M --model NAME]
 
 Errors a user can act on (bad file, unknown model, ...) print one line on stderr and exit 2, no traceback.
 """
@@ -23,6 +25,8 @@ VERBS = {
     "plot": ("brdffit.cli.plot", "Fresnel, NDF, lobe and slice plots"),
     "render": ("brdffit.cli.render", "render spheres of fitted models beside the measured reference"),
     "models": ("brdffit.cli.models", "list the models and their parameters"),
+    "export": ("brdffit.cli.export", "write fits as Mitsuba 3, MaterialX, glTF 2.0 or MERL files (docs/export.md)"),
+    "convert": ("brdffit.cli.convert", "an NBRDF .h5 or a fitted model to a MERL .binary"),
 }
 
 

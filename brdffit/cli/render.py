@@ -1,8 +1,9 @@
 """`brdffit render`: sphere grids of fitted models against the measured reference, and the glass/metal scene.
 
     brdffit render DATA --model NAME [--model ...] [--results results.jsonl] [--lighting sun|studio|point]
-                   [--size N] [--spp N] [--hdr out.npy] --out grid.png
-    brdffit render --scene glass-metal [--lighting ...] [--size N] [--spp N] [--hdr out.npy] --out scene.png
+                   [--size N] [--spp N] [--hdr out.exr|out.npy] --out grid.png
+    brdffit render --scene glass-metal [--lighting ...] [--size N] [--spp N] [--hdr out.exr|out.npy]
+                   --out scene.png
 
 Model parameters come from --results (the line whose material and model match); without one the model is
 fitted on the fly with `brdffit.fit.fit_material`. Errors raise `BrdffitError` subclasses (one line).
@@ -33,7 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--depth", type=int, default=5, help="reflection/refraction depth (scene)")
     parser.add_argument("--mis", choices=("power", "balance"), default="power", help="MIS heuristic")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--hdr", help="also write the linear HDR image as .npy")
+    parser.add_argument("--hdr", help="also write the linear HDR image: OpenEXR if it ends in .exr, else .npy")
     parser.add_argument("--scene", choices=SCENES, help="render a preset scene instead of a sphere grid")
     parser.add_argument("--out", required=True, help="output PNG")
 

@@ -1,5 +1,5 @@
-"""Images: exposure and tone mapping, the sRGB transfer function, PNG and HDR (.npy) output, and the
-CIE ΔE2000 colour difference of display images (via colour-science).
+"""Images: exposure and tone mapping, the sRGB transfer function, PNG and HDR (OpenEXR or .npy) output, and
+the CIE ΔE2000 colour difference of display images (via colour-science).
 
 - Tone curves: "clip" (exposure then clamp), "reinhard" (x/(1+x), Reinhard et al. 2002, Eq. 3), and
   "aces" (Narkowicz's 2015 fit of the ACES filmic curve, (x(2.51x + 0.03))/(x(2.43x + 0.59) + 0.14)).
@@ -76,11 +76,39 @@ def save_png(path, display) -> Path:
 
 
 def save_hdr(path, hdr) -> Path:
-    """The linear HDR image as float32 .npy (H, W, 3)."""
+    """The linear HDR image (H, W, 3): OpenEXR for a `.exr` path (`save_exr`), else float32 .npy."""
     path = Path(path)
+    if path.suffix.lower() == ".exr":
+        return save_exr(path, hdr)
     path.parent.mkdir(parents=True, exist_ok=True)
     np.save(path, np.asarray(hdr, np.float32))
     return path
+
+
+def save_exr(path, hdr) -> Path:
+    """The linear HDR image (H, W, 3) as an OpenEXR file: one interleaved float32 "RGB" channel set (read back
+    as channels R, G, B), ZIP compression, scanlines, through the `OpenEXR` Python bindings (≥ 3.2, the
+    Academy Software Foundation's package; no system library)."""
+    import OpenEXR
+
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rgb = np.ascontiguousarray(np.asarray(hdr, np.float32)[..., :3])
+    header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    with OpenEXR.File(header, {"RGB": rgb}) as f:
+        f.write(str(path))
+    return path
+
+
+def read_exr(path) -> np.ndarray:
+    """The RGB pixels (H, W, 3) float32 of an OpenEXR file written by `save_exr` (or any R, G, B file)."""
+    import OpenEXR
+
+    with OpenEXR.File(str(path)) as f:
+        ch = f.channels()
+        if "RGB" in ch:
+            return np.asarray(ch["RGB"].pixels, np.float32)
+        return np.stack([np.asarray(ch[c].pixels, np.float32) for c in "RGB"], -1)
 
 
 def srgb_to_lab(display) -> np.ndarray:
