@@ -34,7 +34,7 @@ def file_name(material: str, model: str, ext: str) -> str:
     """`{material}_{model}.{ext}` with ':' (and path separators) in either written as '-'."""
 
     def clean(s):
-        return "".join("-" if c in ':/\\' else c for c in s)
+        return "".join("-" if c in ":/\\" else c for c in s)
 
     return f"{clean(material)}_{clean(model)}.{ext}"
 

@@ -149,4 +149,3 @@ def write(path, exported: Exported, name: str) -> None:
     with open(path, "w", encoding="utf-8") as fh:
         json.dump(to_gltf(exported, name), fh, indent=1)
         fh.write("\n")
-

@@ -116,9 +116,7 @@ def express(model_name: str, params: dict) -> Exported:
             "height-correlated Smith G2 -> Mitsuba's separable G1 G1",
         )
         return Exported(spec, blend, notes)
-    raise CannotExpress(
-        f"format mitsuba cannot express model {model_name!r}; it can express: {', '.join(MODELS)}"
-    )
+    raise CannotExpress(f"format mitsuba cannot express model {model_name!r}; it can express: {', '.join(MODELS)}")
 
 
 def _element(spec: dict, indent: str, root_attrs: str = "", bsdf_id: str | None = None) -> list[str]:
