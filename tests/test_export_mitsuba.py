@@ -1,0 +1,190 @@
+"""Exported Mitsuba 3 XML against Mitsuba itself (`scalar_rgb`): every file loads with `mitsuba.load_file`, its
+eval matches our model at ≥ 500 random direction pairs (≤ 1e-3 where export.json says exact, and equal to the
+reported max_rel_dev ±10% where not, checked at the standard set's worst direction), and a round-trip render:
+Mitsuba's render of the exported sphere against `brdffit render`'s of the same fit in the same scene."""
+
+import json
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+mi = pytest.importorskip("mitsuba", reason="mitsuba 3 is not importable: Mitsuba export checks skipped")
+try:
+    mi.set_variant("scalar_rgb")
+except Exception as exc:  # pragma: no cover - depends on the mitsuba build
+    pytest.skip(f"mitsuba has no scalar_rgb variant ({exc})", allow_module_level=True)
+
+import brdffit  # noqa: E402,F401
+from brdffit.export import export_results  # noqa: E402
+from brdffit.export.base import max_rel_dev, rel_dev  # noqa: E402
+from brdffit.export.mitsuba import express  # noqa: E402
+from brdffit.measure import measurement_set  # noqa: E402
+from brdffit.models import get_model  # noqa: E402
+
+ROUGH = {"specular_reflectance": [0.9, 0.75, 0.5], "alpha": 0.12, "eta": [0.2, 0.92, 1.1], "k": [3.9, 2.45, 2.14]}
+RECORDS = [
+    {"material": "red", "model": "lambert", "params": {"kd": [0.6, 0.2, 0.1]}},
+    {"material": "copper", "model": "mitsuba-roughconductor", "params": ROUGH},
+    {
+        "material": "gold",
+        "model": "microfacet:ggx:smith-separable:conductor",
+        "params": {"alpha": 0.3, "eta": [0.143, 0.374, 1.442], "k": [3.983, 2.385, 1.603], "ks": [1.0, 0.9, 0.8]},
+    },
+    {
+        "material": "plastic",
+        "model": "ggx",
+        "params": {"kd": [0.3, 0.1, 0.05], "ks": [0.5, 0.5, 0.5], "alpha": 0.1, "f0": 0.05},
+    },
+    {
+        "material": "paint",
+        "model": "beckmann",
+        "params": {"kd": [0.1, 0.3, 0.2], "ks": [0.3, 0.3, 0.3], "alpha": 0.25, "f0": 0.3},
+    },
+]
+N_PAIRS = 600
+
+
+COS_CUT = float(np.cos(np.radians(80.0)))  # the standard measurement set's θ < 80° (max_rel_dev's domain)
+
+
+def _pairs(n, seed, alpha=0.2):
+    """n random pairs with θi, θo < 80° (the domain max_rel_dev is defined on), rounded to float32 (Mitsuba's
+    precision); half of them with wo near the mirror direction of wi (half vectors drawn at slope scale α) so
+    that lobes are sampled where they are large."""
+    rng = np.random.default_rng(seed)
+
+    def uniform(m):
+        c = rng.uniform(COS_CUT, 1.0, m)
+        ph = rng.uniform(0, 2 * np.pi, m)
+        s = np.sqrt(1 - c**2)
+        return np.stack([s * np.cos(ph), s * np.sin(ph), c], -1)
+
+    wi, wo = uniform(n), uniform(n)
+    k = n // 2
+    got_i, got_o = [], []
+    while sum(len(x) for x in got_i) < k:
+        a = uniform(4 * k)
+        h = np.concatenate([-rng.normal(size=(4 * k, 2)) * alpha, np.ones((4 * k, 1))], -1)
+        h /= np.linalg.norm(h, axis=-1, keepdims=True)
+        b = 2 * np.sum(a * h, -1, keepdims=True) * h - a
+        ok = b[:, 2] > COS_CUT
+        got_i.append(a[ok])
+        got_o.append(b[ok])
+    wi[:k], wo[:k] = np.concatenate(got_i)[:k], np.concatenate(got_o)[:k]
+    f32 = lambda v: v.astype(np.float32).astype(np.float64)
+    return f32(wi), f32(wo)
+
+
+def mitsuba_f(bsdf, wi, wo):
+    """f(wi, wo) from Mitsuba's eval (which returns f·cos θo), float64 (n, 3)."""
+    ctx = mi.BSDFContext()
+    si = mi.SurfaceInteraction3f()
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0.0, 0.0, 1.0))
+    out = np.empty((len(wi), 3))
+    for j, (a, b) in enumerate(zip(wi, wo, strict=True)):
+        si.wi = mi.Vector3f(*a)
+        v = bsdf.eval(ctx, si, mi.Vector3f(*b))
+        out[j] = [v[0], v[1], v[2]]
+    return out / wo[:, 2:3]
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    out = tmp_path_factory.mktemp("mitsuba") / "export"
+    entries = export_results(RECORDS, "mitsuba", out)  # max_rel_dev on the standard measurement set
+    assert json.loads((out / "export.json").read_text()) == entries
+    return out, entries
+
+
+def test_exactness_is_as_documented(exported):
+    _, entries = exported
+    assert [e["exact"] for e in entries] == [True, True, True, False, False]
+    assert entries[2]["file"] == "gold_microfacet-ggx-smith-separable-conductor.xml"
+    assert all(e["max_rel_dev"] > 1e-2 for e in entries[3:])  # the approximations are visible
+
+
+@pytest.mark.parametrize("i", range(len(RECORDS)))
+def test_mitsuba_eval_matches_reported_deviation(exported, i):
+    out, entries = exported
+    rec, entry = RECORDS[i], entries[i]
+    bsdf = mi.load_file(str(out / entry["file"]))
+    model = get_model(rec["model"])
+    p = model.params_from(rec["params"])
+    alpha = float(np.mean(rec["params"].get("alpha", 0.2)))
+    wi, wo = _pairs(N_PAIRS, 40 + i, alpha)
+    ours = np.asarray(model.eval(p, jnp.asarray(wi), jnp.asarray(wo)))
+    dev = np.asarray(rel_dev(jnp.asarray(mitsuba_f(bsdf, wi, wo)), jnp.asarray(ours)))
+    if entry["exact"]:
+        assert dev.max() <= 1e-3, dev.max()
+        assert dev.max() < 1e-4  # float32 rounding only
+    else:
+        reported = entry["max_rel_dev"]
+        assert dev.max() <= 1.1 * reported
+        # at the standard set's worst direction Mitsuba shows the reported deviation
+        mset = measurement_set()
+        ex = express(rec["model"], rec["params"])
+        d, j = max_rel_dev(ex.evaluate, model, rec["params"], mset, with_argmax=True)
+        assert d == pytest.approx(reported, rel=1e-12)
+        wj, oj = np.asarray(mset.wi[j : j + 1]), np.asarray(mset.wo[j : j + 1])
+        at_worst = float(
+            rel_dev(jnp.asarray(mitsuba_f(bsdf, wj, oj)), model.eval(p, jnp.asarray(wj), jnp.asarray(oj)))[0]
+        )
+        assert at_worst == pytest.approx(reported, rel=0.1)
+
+
+# ------------------------------------------------------------------------------------------ round-trip render
+
+SIZE, SPP = 64, 1024  # converged: the difference halves from 256 to 1024 spp (0.95% -> 0.46% for copper)
+LIGHT_POS, LIGHT_I = (-3.0, 4.0, 5.0), 150.0  # brdffit's "point" lighting preset (brdffit.render.scene)
+
+
+def mitsuba_sphere(bsdf, size, spp):
+    """The sphere-grid scene of `brdffit render --lighting point` in Mitsuba: unit sphere at the origin, the
+    preset's point light, black surroundings, the 30° camera at (0, 0, 4.5), box filter, direct lighting."""
+    scene = mi.load_dict(
+        {
+            "type": "scene",
+            "integrator": {"type": "direct"},
+            "sensor": {
+                "type": "perspective",
+                "fov": 30.0,
+                "fov_axis": "y",
+                "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 4.5], target=[0, 0, 0], up=[0, 1, 0]),
+                "sampler": {"type": "independent", "sample_count": spp},
+                "film": {
+                    "type": "hdrfilm",
+                    "width": size,
+                    "height": size,
+                    "rfilter": {"type": "box"},
+                    "pixel_format": "rgb",
+                },
+            },
+            "sphere": {"type": "sphere", "center": [0, 0, 0], "radius": 1.0, "bsdf": bsdf},
+            "light": {
+                "type": "point",
+                "position": list(LIGHT_POS),
+                "intensity": {"type": "rgb", "value": [LIGHT_I] * 3},
+            },
+        }
+    )
+    return np.array(mi.render(scene, spp=spp), np.float64)[..., :3]
+
+
+@pytest.mark.parametrize("i", [1, 0])
+def test_round_trip_render(exported, i):
+    """Mitsuba's render of the exported file vs `brdffit render`'s of the fit (same scene): mean relative
+    difference on the sphere, Σ|a − b| / Σ b over the pixels covered by the sphere, ≤ 1%."""
+    from brdffit.render import compare
+    from brdffit.render.scene import from_result
+
+    out, entries = exported
+    assert entries[i]["exact"]
+    ours = np.asarray(compare.render_sphere(from_result(RECORDS[i]), "point", SIZE, SPP), np.float64)
+    theirs = mitsuba_sphere(mi.load_file(str(out / entries[i]["file"])), SIZE, SPP)
+    # the sphere: pixels whose centre sees it, and the silhouette pixels it partly covers (black surroundings)
+    mask = compare.sphere_mask(SIZE) | (theirs.max(-1) > 0) | (ours.max(-1) > 0)
+    assert theirs[mask].mean() > 0.01
+    rel = np.abs(ours - theirs)[mask].sum() / theirs[mask].sum()
+    mirrored = np.abs(ours[:, ::-1] - theirs)[mask].sum() / theirs[mask].sum()
+    assert rel <= 0.01 < mirrored, (rel, mirrored)  # and the comparison sees the image's orientation
