@@ -23,6 +23,16 @@ from brdffit.export.base import EXACT_TOLERANCE, CannotExpress, Exported, Export
 FORMATS = ("mitsuba", "mtlx", "gltf", "merl")
 
 
+def _float64() -> None:
+    """Deviations and MERL tables are float64 (docs/export.md): switch JAX to float64 where `import brdffit`
+    does not already (brdffit.precision, where this build has it)."""
+    try:
+        from brdffit.precision import enable_x64
+    except ImportError:  # this build enables float64 on import
+        return
+    enable_x64()
+
+
 def format_module(fmt: str):
     """The module of a format name; ExportError for an unknown one."""
     if fmt not in FORMATS:
@@ -84,6 +94,7 @@ def export_results(records: list[dict], fmt: str, out, materials=(), models=(), 
     from brdffit.measure import measurement_set
     from brdffit.models import get_model
 
+    _float64()
     mod = format_module(fmt)
     chosen = select(records, tuple(materials), tuple(models), source)
     exported = [(rec, express(fmt, rec)) for rec in chosen]  # everything checked before anything is written

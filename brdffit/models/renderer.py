@@ -34,7 +34,7 @@ import inspect
 import jax.numpy as jnp
 
 from brdffit.geometry import above, dot, half_vector
-from brdffit.models.base import LinearModel, Model, Param, linear_model, register
+from brdffit.models import LinearModel, Model, Param, linear_model, register
 from brdffit.terms import fresnel as fr
 from brdffit.terms import ndf as nd
 from brdffit.terms import shadowing as sh
