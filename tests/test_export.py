@@ -292,3 +292,16 @@ def test_exr_round_trip(tmp_path):
     assert path.read_bytes()[:4] == struct.pack("<I", 20000630)  # the OpenEXR magic number
     back = image.read_exr(path)
     assert back.shape == hdr.shape and np.array_equal(back, hdr)  # float32, lossless ZIP
+
+
+def test_render_hdr_writes_exr(tmp_path, capsys):
+    """`brdffit render --hdr FILE.exr` writes OpenEXR (the smallest scene render: 12×8 px, 1 spp)."""
+    pytest.importorskip("OpenEXR")
+    from brdffit.render import image
+
+    exr = tmp_path / "scene.exr"
+    args = ["render", "--scene", "glass-metal", "--size", "12", "--spp", "1", "--hdr", str(exr)]
+    assert main(args + ["--out", str(tmp_path / "s.png")]) == 0
+    hdr = image.read_exr(exr)
+    assert hdr.shape == (8, 12, 3) and hdr.dtype == np.float32
+    assert np.all(np.isfinite(hdr)) and hdr.mean() > 0
