@@ -9,9 +9,11 @@ BRDF with that extension (`brdffit.models.renderer.gltf_pbr_eval`). Forms:
 - `ggx` → dielectric: baseColor = kd, roughness = √α, specularFactor = max_c ks (our F90 = ks per channel, glTF's
   dielectric F90 = specularFactor), specularColorFactor = ks·f0 / (0.04 · specularFactor) (so F0 = ks·f0);
   approximate: glTF weights the diffuse by 1 − max F, uses the separable Smith G and a grey F90.
-- `mitsuba-roughconductor` → metal: metallic 1, baseColor = specular_reflectance · F_conductor(1; η, k)
-  (Schlick's F0 from the conductor's normal-incidence reflectance), roughness = √α; approximate (Schlick vs.
-  conductor Fresnel).
+- `mitsuba-roughconductor` → a dielectric with a black base: specularFactor = max_c R (R the
+  specular_reflectance), specularColorFactor = R·F_conductor(0°; η, k) / (0.04 · specularFactor), roughness = √α,
+  so that F0 = R·F_conductor(0°) and F90 = max_c R. (glTF's metal has F90 = 1, which a fitted R < 1 — most
+  measured metals — cannot have: the NBRDF brass fit deviates by 8.3 that way, 0.56 this way.) Approximate:
+  Schlick vs. the conductor Fresnel, grey F90.
 """
 
 from __future__ import annotations
@@ -63,8 +65,18 @@ def express(model_name: str, params: dict) -> Exported:
             ("diffuse weighted by 1 - max F", "separable Smith G", "grey dielectric F90 = max(ks)"),
         )
     if model_name == "mitsuba-roughconductor":
-        f0 = np.asarray(fr.conductor(1.0, p["eta"], p["k"])) * p["specular_reflectance"]
-        return _gltf(f0, 1.0, np.sqrt(min(float(p["alpha"]), 1.0)), 1.0, 1.0, ("Schlick F0 from conductor F(0)",))
+        r = np.broadcast_to(p["specular_reflectance"], (3,))
+        f0 = np.asarray(fr.conductor(1.0, p["eta"], p["k"])) * r
+        s = float(min(np.max(r), 1.0))
+        sc = f0 / (GLTF_DIELECTRIC_F0 * s) if s > 0 else np.ones(3)
+        return _gltf(
+            np.zeros(3),
+            0.0,
+            np.sqrt(min(float(p["alpha"]), 1.0)),
+            s,
+            sc,
+            ("Schlick F0 = R F_conductor(0°), grey F90 = max(R) (a black-based dielectric)",),
+        )
     raise CannotExpress(f"format gltf cannot express model {model_name!r}; it can express: {', '.join(MODELS)}")
 
 
