@@ -4,6 +4,7 @@ Mitsuba files are checked against Mitsuba itself in test_export_mitsuba.py."""
 
 import base64
 import json
+import os
 import struct
 
 import jax.numpy as jnp
@@ -277,6 +278,10 @@ def test_export_cli_prints_and_writes(tmp_path, capsys):
     (entry,) = json.loads((out / "export.json").read_text())
     assert set(entry) == {"file", "material", "model", "format", "exact", "max_rel_dev"}
     assert entry["format"] == "gltf" and entry["exact"] is True and entry["max_rel_dev"] <= 1e-3
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (out.stat().st_mode & 0o777) == 0o777 & ~mask  # an ordinary folder, not mkdtemp's private one
+    assert ((out / "export.json").stat().st_mode & 0o777) == 0o666 & ~mask
 
 
 # ------------------------------------------------------------------------------------------- OpenEXR

@@ -78,5 +78,8 @@ def run(args) -> int:
     if not out.parent.is_dir():
         raise ConvertError(f"{out.parent}: no such directory")
     write_merl(out, model_to_merl(model, params, name=name))
+    from brdffit.export import _umask
+
+    out.chmod(0o666 & ~_umask())  # write_merl's temporary file is private; the result is an ordinary file
     print(f"wrote {out} ({name}, MERL 90x90x180)")
     return 0

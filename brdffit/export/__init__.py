@@ -33,6 +33,12 @@ def _float64() -> None:
     enable_x64()
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def format_module(fmt: str):
     """The module of a format name; ExportError for an unknown one."""
     if fmt not in FORMATS:
@@ -122,6 +128,10 @@ def export_results(records: list[dict], fmt: str, out, materials=(), models=(), 
                 entry["notes"] = list(ex.notes)
             entries.append(entry)
         (tmp / "export.json").write_text(json.dumps(entries, indent=1) + "\n", encoding="utf-8")
+        umask = _umask()
+        os.chmod(tmp, 0o777 & ~umask)  # mkdtemp's folder (and mkstemp's files) are private; the export is not
+        for f in tmp.iterdir():
+            os.chmod(f, 0o666 & ~umask)
         if not out.exists():
             os.replace(tmp, out)
         else:
