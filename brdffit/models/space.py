@@ -32,8 +32,10 @@ class FitSpace:
     - `unreachable(params)`: reasons why a given (e.g. published) shape-parameter set is outside what this
       space can represent; by default the bounds of the model's shape params are checked.
     - `identifiable`: (coordinate, lo, hi) ranges in which the standard measurement set determines the
-      coordinate (e.g. a lobe must be wider than the MERL θh bins); the recovery tests draw their truths there.
-      A coordinate not listed is drawn from the middle half of its box axis.
+      coordinate (e.g. a lobe must be wider than the MERL θh bins); the recovery tests draw their truths there
+      and check that the fit returns them. A coordinate not listed is drawn from the middle half of its box
+      axis; when some are listed, the unlisted ones are taken as not determined by the data (e.g. a conductor's
+      η, k beside a free RGB reflectance) and only the fit's error is checked for them.
     - `grid_points`, `n_starts`, `grid_bins`: the start strategy (about `grid_points` grid starts, LM from the
       best `n_starts` of them, the grid scored on every `grid_bins`-th bin of the coarse set).
     """
