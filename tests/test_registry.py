@@ -136,7 +136,9 @@ def check_recovery(model, seeds=3):
     rows = fit_arrays(model.name, data_c, data_f, coarse, full, RECOVERY_CFG)
     space = model.fit_space()
     listed = {name for name, _, _ in space.identifiable}
-    checked = {n for p, _ in coordinates(space) if not listed or p.name in listed for n in space.model_params_of(p.name)}
+    checked = {
+        n for p, _ in coordinates(space) if not listed or p.name in listed for n in space.model_params_of(p.name)
+    }
     for truth, row, data in zip(truths, rows, data_f, strict=True):
         rms = float(metrics.ngan_error(jnp.zeros_like(data), jnp.asarray(data), full))
         assert row["error"] / rms < 1e-6, (model.name, truth, row)
