@@ -26,7 +26,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "<out>/params.jsonl)")
     parser.add_argument("--model", action="append", metavar="NAME", default=None,
                         help="model to fit and compare (repeatable; `brdffit models` lists them); 'default' = the "
-                             "default set (default: the 11 fitted models and ggx2)")
+                             "default set (default: the Ngan et al. 2005 fitted models and those tagged 'report', "
+                             "e.g. ggx2)")
     # the spelling before --model: kept so older command lines still run
     parser.add_argument("--models", nargs="+", action="extend", dest="model", metavar="NAME", help=argparse.SUPPRESS)
     parser.add_argument("--show", nargs="+", metavar="MATERIAL", default=None,

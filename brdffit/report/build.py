@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from brdffit.errors import BrdffitError, DataError
+from brdffit.precision import enable_x64
 from brdffit.report.classes import FIGURE_CLASSES, material_class
 from brdffit.report.document import ReportContent, document
 from brdffit.report.numbers import as_float
@@ -45,6 +46,7 @@ from brdffit.report.table import (
     rank_key,
     summary,
     two_lobe_gain,
+    two_lobe_pair,
 )
 
 DEFAULT_OUT = "reports/synthetic"
@@ -54,11 +56,10 @@ N_SHOWN_FITS = 3  # fits drawn beside the data in the lobe plots and sphere rend
 
 
 def default_models() -> list[str]:
-    """The 11 fitted models of DESIGN §4 plus the two-lobe `ggx2`."""
-    from brdffit.models import fitted_models
+    """The Ngan et al. 2005 fitted set plus the models tagged "report" (the two-lobe `ggx2`), registry order."""
+    from brdffit.models import REGISTRY
 
-    out = list(fitted_models())
-    return out + [m for m in ("ggx2",) if m not in out]
+    return [n for n, m in REGISTRY.items() if m.fitted or "report" in m.tags]
 
 
 def report_config():
@@ -207,6 +208,7 @@ def build_report(
     from brdffit.data.sources import load_materials
     from brdffit.models import get_model
 
+    enable_x64()  # fitting and scoring run in float64 (brdffit.precision)
     t_start, cpu_start = time.perf_counter(), time.process_time()
     load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     stream = stream if stream is not None else sys.stderr
@@ -262,8 +264,10 @@ def build_report(
               "new_fits": len(written), "seeded": seeded, "config": config,
               "model_configs": model_configs(quick),
               "cpu": time.process_time() - cpu_start, "load": load_start}
+    pair = two_lobe_pair(table)
     content = ReportContent(
-        table=table, specs=specs, materials=materials, summary=summ, half_mirror=hm, two_lobe=two_lobe_gain(table),
+        table=table, specs=specs, materials=materials, summary=summ, half_mirror=hm,
+        two_lobe=two_lobe_gain(table, *pair) if pair else [], two_lobe_pair=pair,
         published=pubcmp, above_published=ours_above_published(table) if pub_params else [], shown=chosen,
         per_material=per_mat, figures=figs, out=out, timing=timing, machine=_machine(),
         published_dir=published if pub_params is not None else None, render_size=(size, spp) if render else None)
@@ -297,7 +301,10 @@ def _figures(table: Table, materials, best: str, hm, pubcmp, chosen, figdir: Pat
                                       figdir / "sorted_errors.png")
     figs["half"] = rf.half_vs_mirror([(r["half"], r["mirror"]) for r in hm], table.ngan, table.materials,
                                      table.classes, figdir / "half_vs_mirror.png")
-    figs["two"] = rf.two_lobes(table.materials, table.ngan, table.classes, figdir / "ggx2_vs_ggx.png")
+    pair = two_lobe_pair(table)
+    if pair:
+        figs["two"] = rf.two_lobes(table.materials, table.ngan, table.classes, figdir / f"{pair[1]}_vs_{pair[0]}.png",
+                                   *pair)
     if pubcmp:
         figs["pub"] = rf.published_scatter([r["model"] for r in pubcmp], table.materials, table.ngan,
                                            table.published, table.published_gb, figdir / "published.png")

@@ -9,11 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
+from brdffit.models import get_model
 from brdffit.report import prose
 from brdffit.report.classes import CLASSES, FIGURE_CLASSES
 from brdffit.report.markup import Doc
 from brdffit.report.numbers import as_float, fmt, pct
-from brdffit.report.table import HALF_MIRROR, TWO_LOBE, Table, class_medians, rank_key
+from brdffit.report.table import Table, class_medians, half_mirror_pairs, rank_key, two_lobe_models
 
 
 @dataclass(frozen=True)
@@ -26,7 +27,8 @@ class ReportContent:
     materials: list  # the brdffit.data.sources.Material of each table row
     summary: list[dict]  # table.summary(table)
     half_mirror: list[dict]  # table.half_vs_mirror(table)
-    two_lobe: list[dict]  # table.two_lobe_gain(table)
+    two_lobe: list[dict]  # table.two_lobe_gain(table, *two_lobe_pair)
+    two_lobe_pair: tuple[str, str] | None  # (one-lobe, two-lobe) models compared, table.two_lobe_pair
     published: list[dict]  # table.published_comparison(table); [] without published fits
     above_published: list[dict]  # table.ours_above_published(table); [] without published fits
     shown: list[tuple[str, str]]  # (material, why it was chosen) for the per-material figures
@@ -53,7 +55,7 @@ def document(c: ReportContent) -> Doc:
     d = Doc()
     _header(d, c)
     d.h(2, "Conclusions")
-    d.ul(prose.conclusions(c.table, c.summary, c.half_mirror, c.two_lobe, c.published))
+    d.ul(prose.conclusions(c.table, c.summary, c.half_mirror, c.two_lobe, c.published, c.two_lobe_pair))
     _data_section(d, c)
     _summary_section(d, c)
     _half_mirror_section(d, c)
@@ -108,7 +110,7 @@ def _summary_section(d: Doc, c: ReportContent) -> None:
     d.h(2, "Summary per model")
     d.p("Ngan error over all materials; *best* counts the materials where the model has the lowest error of all "
         f"models (ties to the first), *best 1-lobe* the same among the one-lobe models (all but "
-        f"{', '.join(sorted(TWO_LOBE))}).")
+        f"{', '.join(sorted(two_lobe_models()))}).")
     rows = []
     for r in sorted(summ, key=rank_key):
         rows.append([r["model"], r["n"], fmt(r["median"]), fmt(r["mean"]), fmt(r["p90"]), r["best"],
@@ -140,25 +142,27 @@ def _half_mirror_section(d: Doc, c: ReportContent) -> None:
                 [[r["half"], r["mirror"], r["n"], r["wins"], fmt(r["median_ratio"]), fmt(r["geomean_ratio"]),
                   fmt(r["median_half"]), fmt(r["median_mirror"])] for r in hm], ["l", "l"] + ["r"] * 6)
     else:
-        d.p("(No pairing of " + "; ".join(f"{a} / {b}" for a, b in HALF_MIRROR) + " has both models in this report.)")
+        pairs = "; ".join(f"{a} / {b}" for a, b in half_mirror_pairs())
+        d.p(f"(No pairing of {pairs} has both models in this report.)")
     if c.figures.get("half"):
         d.img(c.rel(c.figures["half"]), "Half-vector vs mirror lobe error per material (below the diagonal: "
               "half-vector lower).")
 
 
 def _two_lobe_section(d: Doc, c: ReportContent) -> None:
-    gain = c.two_lobe
-    d.h(2, "Two GGX lobes (ggx2) vs one (ggx)")
+    gain, pair = c.two_lobe, c.two_lobe_pair
+    d.h(2, f"Two lobes ({pair[1]}) vs one ({pair[0]})" if pair else "Two lobes vs one")
     if gain:
-        d.p("`ggx2` = kd/π + two GGX lobes sharing F0, each with its own roughness and RGB scale; it contains "
-            "`ggx`, so its error can only be lower at the optimum. Ratio = E(ggx2) / E(ggx).")
-        d.table(["class", "n", "median ratio", "median gain", "largest gain", "on", "gain > 10%", "ggx2 > ggx"],
+        one, two = pair
+        d.p(f"`{two}` = {get_model(two).summary} It contains `{one}`, so its error can only be lower at the "
+            f"optimum. Ratio = E({two}) / E({one}).")
+        d.table(["class", "n", "median ratio", "median gain", "largest gain", "on", "gain > 10%", f"{two} > {one}"],
                 [[g["class"], g["n"], fmt(g["median_ratio"]), pct(1 - g["median_ratio"]), pct(1 - g["min_ratio"]),
                   g["min_material"], g["helps"], g["worse"]] for g in gain], ["l"] + ["r"] * 4 + ["l", "r", "r"])
         if c.figures.get("two"):
-            d.img(c.rel(c.figures["two"]), "E(ggx2)/E(ggx) per material, by class (bar: median).")
+            d.img(c.rel(c.figures["two"]), f"E({two})/E({one}) per material, by class (bar: median).")
     else:
-        d.p("(ggx and ggx2 are not both in this report.)")
+        d.p("(No one-lobe model is in this report together with its two-lobe extension.)")
 
 
 def _published_section(d: Doc, c: ReportContent) -> None:
@@ -217,9 +221,6 @@ def _bound_text(rec: dict) -> str:
     out = []
     for name in rec.get("at_bound") or []:
         v = rec["params"].get(name)
-        if name == "psi" and "cxy" in rec["params"]:  # lafortune's fit coordinate: the direction of (cxy, cz)
-            out.append(f"direction of (cxy, cz) = ({fmt(rec['params']['cxy'], 3)}, {fmt(rec['params']['cz'], 3)})")
-            continue
         try:
             p = model.param(name)
         except KeyError:

@@ -172,7 +172,7 @@ def half_vs_mirror(pairs, errors: dict, materials, classes: dict, path) -> Path 
     return save(fig, path)
 
 
-def two_lobes(materials, errors: dict, classes: dict, path, one: str = "ggx", two: str = "ggx2") -> Path | None:
+def two_lobes(materials, errors: dict, classes: dict, path, one: str, two: str) -> Path | None:
     """Ratio E(two lobes) / E(one lobe) per material, grouped by class (1 = no gain, 0.5 = error halved)."""
     mats = [m for m in materials if np.isfinite(errors.get((m, one), np.nan))
             and np.isfinite(errors.get((m, two), np.nan)) and errors[(m, one)] > 0]

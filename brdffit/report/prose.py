@@ -9,7 +9,7 @@ import math
 import numpy as np
 
 from brdffit.report.numbers import fmt, pct
-from brdffit.report.table import TWO_LOBE, rank_key
+from brdffit.report.table import rank_key, two_lobe_models
 
 
 def data_text(specs, materials) -> list[str]:
@@ -41,7 +41,7 @@ METRIC_TEXT = (
 )
 
 
-def conclusions(table, summ, hm, gain, pubcmp) -> list[str]:
+def conclusions(table, summ, hm, gain, pubcmp, pair=None) -> list[str]:
     out = []
     by = sorted(summ, key=rank_key)
     first, second = by[0], by[1] if len(by) > 1 else None
@@ -56,7 +56,7 @@ def conclusions(table, summ, hm, gain, pubcmp) -> list[str]:
                 f"it is lower than {second['model']} on {wins} of {int(ok.sum())} materials and the best of all "
                 f"{len(summ)} models on {first['best']} of {n}.")
     out.append(txt)
-    single = [r for r in by if r["model"] not in TWO_LOBE]
+    single = [r for r in by if r["model"] not in two_lobe_models()]
     if single and single[0]["model"] != first["model"]:
         s = single[0]
         out.append(f"The best one-lobe model is **{s['model']}** (median {fmt(s['median'])}, best one-lobe model "
@@ -80,7 +80,8 @@ def conclusions(table, summ, hm, gain, pubcmp) -> list[str]:
         overall = next((g for g in gain if g["class"] == "all"), None)
         cls = [g for g in gain if g["class"] != "all"]
         if overall:
-            txt = (f"A second GGX lobe (ggx2) lowers the error vs ggx by a median {pct(1 - overall['median_ratio'])} "
+            one, two = pair
+            txt = (f"A second lobe ({two}) lowers the error vs {one} by a median {pct(1 - overall['median_ratio'])} "
                    f"overall and by more than 10% on {overall['helps']} of {overall['n']} materials")
             if cls:
                 most = min(cls, key=lambda g: g["median_ratio"])
@@ -90,7 +91,7 @@ def conclusions(table, summ, hm, gain, pubcmp) -> list[str]:
                         f"{least['class']} (median {pct(1 - least['median_ratio'])})")
             worse = sum(g["worse"] for g in cls)
             if worse:
-                txt += f"; on {worse} material(s) ggx2 ended above ggx (a missed optimum: ggx2 contains ggx)"
+                txt += f"; on {worse} material(s) {two} ended above {one} (a missed optimum: {two} contains {one})"
             out.append(txt + ".")
     if pubcmp:
         tot = sum(r["n"] for r in pubcmp)

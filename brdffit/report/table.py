@@ -12,8 +12,23 @@ import numpy as np
 from brdffit.report.classes import CLASSES
 from brdffit.report.numbers import as_float
 
-HALF_MIRROR = (("blinn-phong", "phong"), ("ward", "lafortune"), ("cook-torrance", "lafortune"))
-TWO_LOBE = {"ggx2"}
+
+def half_mirror_pairs() -> tuple[tuple[str, str], ...]:
+    """(half-vector model, mirror model) pairs, from the models' `counterparts` ("mirror")."""
+    from brdffit.models import REGISTRY
+
+    return tuple((n, other) for n, m in REGISTRY.items() for rel, other in m.counterparts if rel == "mirror")
+
+
+def two_lobe_pairs() -> tuple[tuple[str, str], ...]:
+    """(one-lobe model, its two-lobe extension) pairs, from the models' `counterparts` ("one-lobe")."""
+    from brdffit.models import REGISTRY
+
+    return tuple((other, n) for n, m in REGISTRY.items() for rel, other in m.counterparts if rel == "one-lobe")
+
+
+def two_lobe_models() -> set[str]:
+    return {two for _, two in two_lobe_pairs()}
 
 
 @dataclass
@@ -52,7 +67,8 @@ class Table:
 def summary(table: Table) -> list[dict]:
     """Per model: n, median / mean / 90th-percentile Ngan error, materials where it is best (among all models,
     and among the one-lobe models), median E2, converged and at-bound counts, median seconds per fit."""
-    single = [m for m in table.models if m not in TWO_LOBE]
+    multi = two_lobe_models()
+    single = [m for m in table.models if m not in multi]
     best_all = {m: 0 for m in table.models}
     best_single = {m: 0 for m in table.models}
     for mat in table.materials:
@@ -76,7 +92,7 @@ def summary(table: Table) -> list[dict]:
             "mean": float(np.mean(e)) if e.size else math.nan,
             "p90": float(np.percentile(e, 90)) if e.size else math.nan,
             "best": best_all[m],
-            "best_one_lobe": best_single[m] if m not in TWO_LOBE else None,
+            "best_one_lobe": best_single[m] if m not in multi else None,
             "median_e2": float(np.median(e2)) if e2.size else math.nan,
             "converged": sum(bool(r.get("converged")) for r in recs),
             "at_bound": sum(bool(r.get("at_bound")) for r in recs),
@@ -95,7 +111,7 @@ def half_vs_mirror(table: Table) -> list[dict]:
     """Per pairing (half-vector model, mirror model): n, wins of the half-vector lobe, median and geometric-
     mean error ratio half / mirror."""
     out = []
-    for half, mirror in HALF_MIRROR:
+    for half, mirror in half_mirror_pairs():
         if half not in table.models or mirror not in table.models:
             continue
         a, b = table.column(half), table.column(mirror)
@@ -109,7 +125,12 @@ def half_vs_mirror(table: Table) -> list[dict]:
     return out
 
 
-def two_lobe_gain(table: Table, one: str = "ggx", two: str = "ggx2") -> list[dict]:
+def two_lobe_pair(table: Table) -> tuple[str, str] | None:
+    """The first (one-lobe, two-lobe) pair of the registry with both models in the table."""
+    return next(((a, b) for a, b in two_lobe_pairs() if a in table.models and b in table.models), None)
+
+
+def two_lobe_gain(table: Table, one: str, two: str) -> list[dict]:
     """Per class (and 'all'): n, median ratio E(two)/E(one), the material with the largest gain, and the number
     of materials where the second lobe lowers the error by more than 10%."""
     if one not in table.models or two not in table.models:
@@ -176,23 +197,17 @@ def _shape_text(model_name: str, params: dict) -> str:
 
 
 def _outside_bounds(model_name: str, params: dict) -> list[str]:
-    """Published shape params that our fit cannot reach (outside the model's bounds)."""
+    """Published shape params that our fit cannot reach: the model's fit space says (by default, the bounds of
+    its shape params; Lafortune's: cz < 0, since only the direction of (cxy, cz) with cz ≥ 0 is fitted)."""
     from brdffit.models import get_model
+    from brdffit.models.space import outside_bounds
 
     model = get_model(model_name)
-    out = []
-    for p in getattr(model, "shape_params", ()):
-        if p.name not in params or isinstance(params[p.name], list):
-            continue
-        v = float(params[p.name])
-        if model_name == "lafortune" and p.name in ("cxy", "cz"):
-            # (cxy, cz) matters only up to a common positive scale; we fit its direction with cz ≥ 0
-            if p.name == "cz" and v < 0:
-                out.append(f"cz = {v:.3g} < 0 (we fit cz ≥ 0)")
-            continue
-        if v < p.lower or v > p.upper:
-            out.append(f"{p.name} = {v:.3g} outside our bounds [{p.lower:g}, {p.upper:g}]")
-    return out
+    space = model.fit_space()
+    values = {k: v for k, v in params.items() if k in {p.name for p in model.shape_params}}
+    if space.unreachable is not None:
+        return space.unreachable(values)
+    return outside_bounds(tuple(model.shape_params), values)
 
 
 def ours_above_published(table: Table) -> list[dict]:
