@@ -178,3 +178,23 @@ def test_public_class_names_are_unique():
                 where.setdefault(node.name, []).append(name)
     dups = {k: v for k, v in where.items() if len(v) > 1}
     assert not dups, f"classes defined in more than one module: {dups}"
+
+
+def test_no_module_over_500_lines():
+    """One small module per concept: a module that grows past ~500 lines holds more than one."""
+    long = {name: n for name, path in _module_names().items() if (n := len(path.read_text().splitlines())) > 500}
+    assert not long, f"modules over 500 lines: {long}"
+
+
+def test_import_changes_no_global_state():
+    """`import brdffit` (and its main packages) leaves JAX in float32 and matplotlib's backend alone."""
+    import subprocess
+    import sys
+
+    code = (
+        "import matplotlib; matplotlib.use('svg'); import jax\n"
+        "import brdffit, brdffit.models, brdffit.fit, brdffit.report, brdffit.plots, brdffit.render, brdffit.export\n"
+        "print(jax.config.jax_enable_x64, matplotlib.get_backend())"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False", "svg"], out
