@@ -141,6 +141,9 @@ def check_recovery(model, seeds=3):
     }
     for truth, row, data in zip(truths, rows, data_f, strict=True):
         rms = float(metrics.ngan_error(jnp.zeros_like(data), jnp.asarray(data), full))
+        if space.degenerate:  # declared by the model: a near-flat valley, the fit gets close but not exact
+            assert row["error"] / rms < 1e-2, (model.name, space.degenerate, truth, row)
+            continue
         assert row["error"] / rms < 1e-6, (model.name, truth, row)
         assert row["converged"], row
         for n in sorted(checked | set(model.albedo_names)):

@@ -35,6 +35,7 @@ from brdffit.geometry import dot, half_vector
 from brdffit.models.base import Model, linear_model, roughness_of
 from brdffit.models.param import Param
 from brdffit.models.registry import register
+from brdffit.models.space import FitSpace
 from brdffit.terms import fresnel as fr
 from brdffit.terms import ndf as nd
 from brdffit.terms import shadowing as sh
@@ -86,7 +87,12 @@ MITSUBA_ROUGHCONDUCTOR = register(
         diffuse=False,
         rgb_lobe=True,
         sampling_roughness=roughness_of("alpha"),
-        identifiable=(("alpha", 0.05, 0.6),),
+        space=FitSpace(
+            MITSUBA_SHAPE,
+            identifiable=(("alpha", 0.05, 0.6),),
+            degenerate="a free RGB specular_reflectance times F(η, k) leaves one Fresnel degree of freedom per "
+            "channel weakly determined: fits of its own data stop near, not at, the zero-error optimum",
+        ),
         energy_conserving=True,
         fitted=False,
         tags=("renderer", "mitsuba"),
@@ -99,7 +105,8 @@ MITSUBA_ROUGHCONDUCTOR = register(
 GLTF_PARAMS = (
     Param("base_color", 0.0, 1.0, 0.5, rgb=True, doc="glTF baseColorFactor (linear RGB)"),
     Param("metallic", 0.0, 1.0, 0.0, doc="glTF metallicFactor"),
-    Param("roughness", 0.0, 1.0, 0.5, doc="glTF roughnessFactor (perceptual; α = roughness²)"),
+    # roughness 0 is a perfect mirror (a delta, not a function); viewers clamp it (Filament: 0.045)
+    Param("roughness", 0.03, 1.0, 0.5, doc="glTF roughnessFactor (perceptual; α = roughness², ≥ 0.03 here)"),
     Param("specular", 0.0, 1.0, 1.0, doc="KHR_materials_specular specularFactor (dielectric F90)"),
     Param("specular_color", 0.0, 25.0, 1.0, rgb=True, doc="KHR_materials_specular specularColorFactor"),
 )

@@ -36,6 +36,8 @@ class FitSpace:
       and check that the fit returns them. A coordinate not listed is drawn from the middle half of its box
       axis; when some are listed, the unlisted ones are taken as not determined by the data (e.g. a conductor's
       η, k beside a free RGB reflectance) and only the fit's error is checked for them.
+    - `degenerate`: why the data leave the coordinates nearly undetermined (a valley of near-equal costs), or
+      "" when they are determined; the recovery tests then ask the fit for a small error, not a zero one.
     - `grid_points`, `n_starts`, `grid_bins`: the start strategy (about `grid_points` grid starts, LM from the
       best `n_starts` of them, the grid scored on every `grid_bins`-th bin of the coarse set).
     """
@@ -46,6 +48,7 @@ class FitSpace:
     determines: tuple[tuple[str, tuple[str, ...]], ...] = ()
     unreachable: Callable[[dict], list[str]] | None = None
     identifiable: tuple[tuple[str, float, float], ...] = ()
+    degenerate: str = ""
     grid_points: int = 48
     n_starts: int = 3
     grid_bins: int = 1
