@@ -1,7 +1,6 @@
 """Measurement sets and their weights (DESIGN.md §5), and the error metrics (Ngan 2005, Löw 2012 E2)."""
 
 import math
-import time
 
 import jax
 import jax.numpy as jnp
@@ -90,12 +89,16 @@ def test_stride_two_weights_before_rescaling():
     np.testing.assert_allclose(ratio, ratio[0], rtol=1e-12)
 
 
-def test_build_is_fast():
+def test_build_is_cached_and_reproducible():
+    """(Its speed is a benchmark's business, not a test's: no wall-clock threshold on a shared machine.)"""
     _build.cache_clear()
-    t = time.perf_counter()
-    m = measurement_set(1)
-    m.weight.block_until_ready()
-    assert time.perf_counter() - t < 3.0  # ~0.5 s on an idle core; generous for a shared machine
+    first = measurement_set(1)
+    assert measurement_set(1) is first and _build.cache_info().hits >= 1  # built once per stride
+    _build.cache_clear()
+    again = measurement_set(1)
+    assert again is not first
+    for field in ("index", "weight", "wi", "wo"):
+        np.testing.assert_array_equal(np.asarray(getattr(again, field)), np.asarray(getattr(first, field)))
 
 
 def test_bad_stride():

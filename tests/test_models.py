@@ -191,7 +191,7 @@ def test_fitted_param_names_and_bounds():
 @pytest.mark.parametrize("name", ALL)
 def test_reciprocity_positivity_horizon(name):
     model = get(name)
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(ALL.index(name))  # fixed per model (hash() of a str changes per process)
     p = random_params(model, rng)
     wi, wo = random_pairs(300, seed=11)
     ev = jax.jit(model.eval)

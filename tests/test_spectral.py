@@ -112,8 +112,23 @@ def test_unknown_material_is_a_clear_error():
     assert spectral.material("Cu").name == "copper" and spectral.material("aluminum").name == "aluminium"
 
 
-def test_f0_table_prints(capsys):
+# max |ours − Hoffman 2013| over RGB that brdffit.spectral's docstring states (measured values, rounded up by
+# 0.002); the dielectrics against their single published value (water, glass, diamond: 0.020, 0.04, 0.172)
+F0_AGREEMENT = {"copper": 0.025, "gold": 0.040, "silver": 0.065, "aluminium": 0.008, "iron": 0.086,
+                "chromium": 0.003, "water": 0.002, "glass": 0.005, "diamond": 0.006}
+
+
+def test_f0_table_matches_published_values():
     rows = spectral.f0_table()
-    for _name, label, src, ours, pub in rows:
-        print(f"{label:16s} {src:30s} ours {np.round(ours, 3)} Hoffman {pub}")
     assert {r[0] for r in rows} == set(spectral.MATERIALS)
+    for name, label, src, ours, pub in rows:
+        ours = np.asarray(ours, dtype=float)
+        assert ours.shape == (3,) and np.all(ours > 0) and label and src.count("/") == 2, name
+        if name in F0_AGREEMENT:
+            assert pub is not None, name
+            assert np.max(np.abs(ours - np.asarray(pub))) <= F0_AGREEMENT[name], (name, ours, pub)
+        else:
+            assert pub is None, name
+    # fused silica: Fresnel at normal incidence with Malitson 1965's n_d = 1.45846 gives ((n−1)/(n+1))² = 0.0347
+    silica = dict((r[0], np.asarray(r[3])) for r in rows)["fused-silica"]
+    np.testing.assert_allclose(silica, ((1.45846 - 1) / (1.45846 + 1)) ** 2, atol=0.0015)
