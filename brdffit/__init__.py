@@ -9,4 +9,4 @@ import jax
 
 jax.config.update("jax_enable_x64", True)
 
-__version__ = "0.1.0"
+from brdffit._version import __version__  # noqa: E402, F401  (single source: brdffit/_version.py)
