@@ -1,4 +1,5 @@
-"""Errors a user can act on. The CLI prints `str(error)` as one line on stderr and exits non-zero."""
+"""Errors a user can act on. The CLI prints `str(error)` as one line on stderr and exits 2 (docs/cli.md); any
+other exception is an internal error (exit 1, traceback with --debug)."""
 
 
 class BrdffitError(Exception):
@@ -11,3 +12,8 @@ class DataError(BrdffitError):
 
 class FitError(BrdffitError):
     """A fit that cannot be run (e.g. every bin of the data is invalid)."""
+
+
+class ResultsError(BrdffitError):
+    """A results.jsonl file that cannot be used as asked: a damaged line (the message names the file and the
+    line), a file that cannot be written, or records made with other fit settings than a resumed run's."""
