@@ -1,7 +1,10 @@
-"""`brdffit models`: the registry as a table (name, kind, parameters with bounds, summary)."""
+"""`brdffit models`: the registry as a table (name, kind, parameters with bounds, summary), or as JSON
+(`--json`: one object per model; docs/models.md has every model's equations and references)."""
 
 from __future__ import annotations
 
+import inspect
+import json
 import math
 
 from brdffit.models import REGISTRY, LinearModel
@@ -27,7 +30,7 @@ def models_table() -> str:
             lines.append(f"{'':<{w0}}  {'':<6}  {summary}")
     lines.append("")
     lines.append(
-        "kinds: fitted = DESIGN §4 fitted set (kd/π + ks·lobe); linear = fittable, outside that set;"
+        "kinds: fitted = the fitted set of docs/models.md (kd/π + ks·lobe); linear = fittable, outside that set;"
     )
     lines.append(
         "       eval = evaluated, plotted and rendered. 'microfacet:NDF:G:F' names any microfacet combination."
@@ -35,10 +38,65 @@ def models_table() -> str:
     return "\n".join(lines)
 
 
+def _kind(m) -> str:
+    return "fitted" if m.fitted else ("linear" if isinstance(m, LinearModel) else "eval")
+
+
+def _number(x: float):
+    return x if math.isfinite(x) else ("inf" if x > 0 else "-inf")  # JSON has no inf
+
+
+def _reference(m) -> str:
+    """The first paragraph of the docstring of the model's lobe (or eval) function: it cites the paper and
+    equation the formula comes from."""
+    for fn in (getattr(m, "lobe_fn", None), m.eval_fn):
+        doc = inspect.getdoc(fn) if fn is not None else None
+        if doc:
+            return " ".join(doc.split("\n\n")[0].split())
+    return m.summary
+
+
+def models_json() -> list[dict]:
+    """Every registered model: name, kind, parameters (bounds, default, rgb, doc), summary, reference, flags."""
+    out = []
+    for name, m in REGISTRY.items():
+        out.append(
+            {
+                "name": name,
+                "kind": _kind(m),
+                "parameters": [
+                    {
+                        "name": p.name,
+                        "lower": _number(p.lower),
+                        "upper": _number(p.upper),
+                        "default": _number(p.default),
+                        "rgb": p.rgb,
+                        "doc": p.doc,
+                    }
+                    for p in m.params
+                ],
+                "summary": m.summary,
+                "reference": _reference(m),
+                "flags": {
+                    "fitted": m.fitted,
+                    "linear": isinstance(m, LinearModel),
+                    "reciprocal": m.reciprocal,
+                    "energy_conserving": m.energy_conserving,
+                    "tags": list(m.tags),
+                },
+                "docs": "docs/models.md",
+            }
+        )
+    return out
+
+
 def add_arguments(parser) -> None:
-    pass
+    parser.add_argument("--json", action="store_true", help="print the registry as JSON (a list of objects)")
 
 
 def run(args) -> int:
-    print(models_table())
+    if getattr(args, "json", False):
+        print(json.dumps(models_json(), indent=1, ensure_ascii=False))
+    else:
+        print(models_table())
     return 0

@@ -1,4 +1,4 @@
-"""`brdffit plot fresnel|ndf|lobe|slice ... --out FILE.png` (DESIGN.md §8).
+"""`brdffit plot fresnel|ndf|lobe|slice ... --out FILE.png` (docs/cli.md).
 
     brdffit plot fresnel [--materials NAME ...] --out FILE.png
     brdffit plot ndf [--roughness A ...] --out FILE.png
@@ -53,7 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     def common(p):
         p.add_argument("--out", required=True, metavar="FILE.png", help="where to write the figure (PNG)")
-        p.add_argument("--dpi", type=int, default=130, help="resolution of the PNG (default 130, min 120)")
+        p.add_argument("--dpi", type=int, default=130, help="resolution of the PNG (min 120)")
 
     p = sub.add_parser("fresnel", help="Fresnel reflectance of real materials (spectral n,k → sRGB)")
     p.add_argument(
@@ -66,7 +66,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     common(p)
 
     p = sub.add_parser("ndf", help="NDFs (Phong, Beckmann, GGX, GTR) at matched roughness, G1/G2, lobes")
-    p.add_argument("--roughness", nargs="+", metavar="ALPHA", help="roughness α values (default 0.2 0.5)")
+    p.add_argument("--roughness", nargs="+", metavar="ALPHA", help="roughness α values (default: 0.2 0.5)")
     common(p)
 
     for kind, text in (
@@ -79,16 +79,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             "--model",
             action="append",
             metavar="NAME",
-            help="model registry name" + (" (repeatable)" if kind == "lobe" else ""),
+            help=(
+                "model to plot, repeatable (--model ward --model ggx); default: every model --results holds for "
+                "the material"
+                if kind == "lobe"
+                else "model to plot (one)"
+            ),
         )
-        p.add_argument("--results", metavar="results.jsonl", help="take fitted params from this file")
+        p.add_argument(
+            "--results",
+            metavar="results.jsonl",
+            help="take fitted params from this file (docs/formats.md); a model not in it is fitted on the spot",
+        )
         if kind == "lobe":
             p.add_argument(
                 "--theta-i",
                 nargs="+",
                 default=["30,60"],
                 metavar="DEG",
-                help="incidence angles in degrees (default 30,60)",
+                help="incidence angles in degrees, space or comma separated",
             )
             p.add_argument("--log", action="store_true", help="logarithmic value axis")
             p.add_argument("--cosine", action="store_true", help="plot f·cos θi instead of f")

@@ -23,19 +23,36 @@ SCENES = ("glass-metal",)
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
-        "data", nargs="?", help="MERL .binary, NBRDF .h5, a directory of those, or synthetic:NAME"
+        "data",
+        nargs="?",
+        metavar="DATA",
+        help="MERL .binary, NBRDF .h5, a directory of those, or synthetic:NAME (docs/formats.md)",
     )
-    parser.add_argument("--model", action="append", default=[], help="model to render (repeatable)")
-    parser.add_argument("--results", help="results.jsonl with the fitted params (else fit on the fly)")
+    parser.add_argument(
+        "--model",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="model to render, repeatable (--model ggx --model lambert)",
+    )
+    parser.add_argument(
+        "--results",
+        metavar="results.jsonl",
+        help="take fitted params from this file (docs/formats.md); without it each model is fitted on the fly",
+    )
     parser.add_argument("--lighting", choices=LIGHTINGS, default=None, help="lighting preset (default: sun)")
-    parser.add_argument("--size", type=int, default=None, help="pixels per sphere (scene: image width)")
-    parser.add_argument("--spp", type=int, default=None, help="samples per pixel (progressive)")
+    parser.add_argument(
+        "--size", type=int, default=None, help="pixels per sphere (default: 256; scene: image width, default 480)"
+    )
+    parser.add_argument(
+        "--spp", type=int, default=None, help="samples per pixel (default: 64, point light 4; scene 16, point 4)"
+    )
     parser.add_argument("--depth", type=int, default=5, help="reflection/refraction depth (scene)")
     parser.add_argument("--mis", choices=("power", "balance"), default="power", help="MIS heuristic")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--hdr", help="also write the linear HDR image as .npy")
+    parser.add_argument("--seed", type=int, default=0, help="random seed of the sampler")
+    parser.add_argument("--hdr", metavar="FILE.npy", help="also write the linear HDR image as .npy")
     parser.add_argument("--scene", choices=SCENES, help="render a preset scene instead of a sphere grid")
-    parser.add_argument("--out", required=True, help="output PNG")
+    parser.add_argument("--out", required=True, metavar="FILE.png", help="output PNG")
 
 
 def _positive(name, value):
