@@ -68,7 +68,8 @@ def _parse(raw: bytes) -> tuple[dict | None, str]:
     try:
         rec = json.loads(text)
     except json.JSONDecodeError as e:
-        return None, f"not JSON ({e.msg} at column {e.colno})"
+        msg = e.msg[0].lower() + e.msg[1:].removesuffix(" at")
+        return None, f"not JSON: {msg} at column {e.colno}"
     if not isinstance(rec, dict):
         return None, f"a JSON {type(rec).__name__}, not an object"
     missing = [k for k in IDENTITY_KEYS if k not in rec]
@@ -101,9 +102,10 @@ def scan(path) -> tuple[list[dict], list[tuple[int, str]]]:
 
 def describe_damaged(path, damaged: list[tuple[int, str]]) -> str:
     """One line naming the file and the damaged line numbers (the first reason spelled out)."""
+    if len(damaged) == 1:
+        return f"{path}: damaged results line {damaged[0][0]} ({damaged[0][1]})"
     numbers = ", ".join(str(n) for n, _ in damaged[:10]) + (", ..." if len(damaged) > 10 else "")
-    s = "s" if len(damaged) > 1 else ""
-    return f"{path}: damaged results line{s} {numbers} (line {damaged[0][0]}: {damaged[0][1]})"
+    return f"{path}: damaged results lines {numbers} (line {damaged[0][0]}: {damaged[0][1]})"
 
 
 def read_results(path, skip_damaged: bool = False, warn: Callable[[str], None] | None = None) -> list[dict]:
