@@ -342,3 +342,19 @@ def test_results_reader_names_each_kind_of_damage(tmp_path):
         read_results(p)
     warned = []
     assert len(read_results(p, skip_damaged=True, warn=warned.append)) == 2 and "lines 3, 4, 5, 7" in warned[0]
+
+
+def test_a_file_the_system_refuses_is_a_user_error_naming_it(monkeypatch, capsys, tmp_path):
+    import brdffit.cli.models as verb
+
+    def refused(args):
+        raise PermissionError(13, "Permission denied", "/data/locked.binary")
+
+    monkeypatch.setattr(verb, "run", refused)
+    assert main(["models"]) == EXIT_USER
+    assert capsys.readouterr().err.strip() == "brdffit: error: /data/locked.binary: Permission denied"
+    # --out under a path that is a file, not a folder: named, one line, exit 2
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("")
+    rc, _, err = _fit(capsys, "synthetic:chalk", *QUICK, "--out", str(blocker / "r.jsonl"))
+    assert rc == EXIT_USER and str(blocker) in _error_line(err) and "Traceback" not in err

@@ -117,24 +117,42 @@ def main(argv=None) -> int:
             traceback.print_exc()
         print(f"brdffit: error: {e}", file=sys.stderr)
         return EXIT_USER
-    except BrokenPipeError:  # `brdffit models | head`: the reader left; not an error of ours
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
-        return EXIT_OK
+    except OSError as e:
+        if isinstance(e, BrokenPipeError):
+            return _broken_pipe()
+        if e.filename is None:
+            return _internal(e, debug)
+        # a file the system refused (permissions, a missing folder, a full disk): the user can act on it
+        if debug:
+            traceback.print_exc()
+        print(f"brdffit: error: {e.filename}: {e.strerror or e}", file=sys.stderr)
+        return EXIT_USER
     except KeyboardInterrupt:
         print("brdffit: interrupted (finished results are kept; rerun with --resume)", file=sys.stderr)
         return EXIT_INTERRUPTED
     except Exception as e:  # anything else is a bug in brdffit (or a library): say so, keep the traceback
-        if debug:
-            traceback.print_exc()
-            print(f"brdffit: internal error: {type(e).__name__}: {e}", file=sys.stderr)
-        else:
-            first = str(e).strip().splitlines()[0] if str(e).strip() else ""
-            print(
-                f"brdffit: internal error: {type(e).__name__}{': ' + first if first else ''} "
-                "(rerun with --debug for the traceback)",
-                file=sys.stderr,
-            )
-        return EXIT_INTERNAL
+        return _internal(e, debug)
+
+
+def _internal(e: BaseException, debug: bool) -> int:
+    if debug:
+        traceback.print_exc()
+        print(f"brdffit: internal error: {type(e).__name__}: {e}", file=sys.stderr)
+    else:
+        first = str(e).strip().splitlines()[0] if str(e).strip() else ""
+        print(
+            f"brdffit: internal error: {type(e).__name__}{': ' + first if first else ''} "
+            "(rerun with --debug for the traceback)",
+            file=sys.stderr,
+        )
+    return EXIT_INTERNAL
+
+
+def _broken_pipe() -> int:
+    """`brdffit models | head`: the reader left; not an error of ours (stdout is pointed at /dev/null so that
+    Python's own flush at exit stays quiet)."""
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    return EXIT_OK
 
 
 if __name__ == "__main__":
