@@ -143,6 +143,29 @@ def _check_settings(out: Path, records: list[dict], wanted: dict[str, dict], str
         stream.write(f"note: {out}: resuming records of brdffit {', '.join(sorted(versions))} with {__version__}\n")
 
 
+def _note_other_settings(out: Path, wanted: dict[str, dict], stream) -> None:
+    """Appending (not resuming) to a file whose records of these models were made with other settings is
+    allowed (each record carries its own), but said once, so a mixed file is never a surprise."""
+    try:
+        records, _ = results_io.scan(out)
+    except ResultsError:
+        return
+    models = sorted(
+        {
+            r["model"]
+            for r in records
+            if r["model"] in wanted
+            and isinstance(r.get("settings"), dict)
+            and _comparable(r["settings"]) != _comparable(wanted[r["model"]])
+        }
+    )
+    if models:
+        stream.write(
+            f"note: {out} already holds {', '.join(models)} records made with other settings; appending "
+            "(each record carries its settings; --resume would refuse)\n"
+        )
+
+
 def _usable(mat, data_full) -> str:
     """'' if the material's data has a valid bin, else why it cannot be fitted (naming its source)."""
     if bool(np.any(np.asarray(valid_mask(data_full)))):
@@ -191,6 +214,8 @@ def run_fits(
     if resume:
         _check_settings(out, records, settings, stream)
         done = {(r["material"], r["model"]) for r in records}
+    elif not overwrite:
+        _note_other_settings(out, settings, stream)
     batch_size = batch_size or len(jax.devices())
     total = sum((m.name, model) not in done for m in materials for model in model_names)
     progress = Progress(total, "fits", stream=stream)

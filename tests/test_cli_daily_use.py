@@ -76,6 +76,12 @@ def test_resume_refuses_records_made_with_other_settings(tmp_path, capsys):
         assert rc == EXIT_USER and str(out) in line and "other settings" in line and "--overwrite" in line
         assert "Traceback" not in err
     assert out.read_bytes() == before  # nothing was added
+    # appending (no --resume) with other settings is allowed, and said
+    rc, _, err = _fit(capsys, "synthetic:gold", "--model", "lambert", "--quick", "--metric", "low-e2", "--out",
+                      str(out))
+    assert rc == 0 and "already holds lambert records made with other settings" in err
+    assert [r["settings"]["metric"] for r in read_results(out)] == ["ngan", "low-e2"]
+    out.write_bytes(before)
     # the same settings resume fine
     rc, _, err = _fit(capsys, "synthetic:gold", "synthetic:chalk", *QUICK, "--out", str(out), "--resume")
     assert rc == 0 and "resuming: 1 fits" in err
