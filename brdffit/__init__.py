@@ -16,8 +16,7 @@ The public API:
 - `brdffit.report.build_report`, `brdffit.render`, `brdffit.plots`.
 """
 
+from brdffit._version import __version__  # single source: brdffit/_version.py
 from brdffit.precision import enable_x64, x64_enabled
-
-__version__ = "0.1.0"
 
 __all__ = ["__version__", "enable_x64", "x64_enabled"]

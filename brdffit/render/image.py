@@ -87,7 +87,7 @@ def save_hdr(path, hdr) -> Path:
 
 def save_exr(path, hdr) -> Path:
     """The linear HDR image (H, W, 3) as an OpenEXR file: one interleaved float32 "RGB" channel set (read back
-    as channels R, G, B), ZIP compression, scanlines, through the `OpenEXR` Python bindings (≥ 3.2, the
+    as channels R, G, B), ZIP compression, scanlines, through the `OpenEXR` Python bindings (≥ 3.3, the
     Academy Software Foundation's package; no system library)."""
     import OpenEXR
 
