@@ -1,6 +1,6 @@
 """Fit speed: brdffit's fitter against `scipy.optimize.least_squares` on the same residuals, starts and data.
 
-For each (material, model) both fit the Ngan error (DESIGN.md §5) on the same measurement set (the standard
+For each (material, model) both fit the Ngan error (docs/metric.md) on the same measurement set (the standard
 set, `measurement_set(1)`, ~910k bins; `--quick`: stride (1, 2, 2)) to the same sampled data:
 
 * brdffit: `fit_sampled` with the default `FitConfig()` (variable projection of kd, ks; box coordinates for
@@ -11,7 +11,7 @@ set, `measurement_set(1)`, ~910k bins; `--quick`: stride (1, 2, 2)) to the same 
   x = (kd RGB, ks RGB, shape params) in the model's own units, with the model's bounds (kd, ks >= 0, shape
   params in [lower, upper]), scipy's default tolerances, on the full set. Residuals are the ones brdffit
   projects: r = s·(f_p − f) with s = √(w cos²θi / 3W) / RMS(data) from brdffit's `varpro.target`, so
-  ||r||² = E² / RMS(data)² (the DESIGN §5 residual, up to one constant per material); f_p is built from
+  ||r||² = E² / RMS(data)² (the docs/metric.md residual, up to one constant per material); f_p is built from
   brdffit's own `Projection.values`. The start is the one brdffit's grid picks: the best
   point of `start_grid(space, FitConfig())` by the projected cost on the coarse set, with the
   closed-form (NNLS) albedos at that point on the full set (brdffit's `named_params`). The residual and

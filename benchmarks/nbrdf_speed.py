@@ -1,4 +1,4 @@
-"""Time evaluating one NBRDF material (Sztrajman et al. 2021) on the standard measurement set (DESIGN.md §5).
+"""Time evaluating one NBRDF material (Sztrajman et al. 2021) on the standard measurement set (docs/metric.md).
 
 Usage: python benchmarks/nbrdf_speed.py [MATERIAL.h5] [--repeat N]
 Compilation is done first and excluded; prints the best and median of N timed evaluations.

@@ -1,4 +1,4 @@
-"""Our fits vs the published Ngan et al. 2005 parameters, on the same data under the same metric (DESIGN §5).
+"""Our fits vs the published Ngan et al. 2005 parameters, on the same data under the same metric (docs/metric.md).
 
 For each material of the NBRDF stand-in for MERL and each Ngan model, fits the model with brdffit and
 evaluates the published parameters on the same standard set; prints both errors, their ratio and the counts

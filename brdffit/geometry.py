@@ -1,7 +1,7 @@
 """Shading-frame geometry: spherical coordinates, Rusinkiewicz half/difference coordinates, reflect, refract.
 
 All functions are batched over leading axes: vectors have shape (..., 3), angles shape (...).
-Directions point away from the surface (DESIGN.md §3); the local frame has its normal along +z.
+Directions point away from the surface (docs/conventions.md); the local frame has its normal along +z.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Measurement sets: the MERL bin centres a model is compared on, with their measure weights (DESIGN.md §5).
+"""Measurement sets: the MERL bin centres a model is compared on, with their measure weights (docs/metric.md).
 
 The standard set is the MERL grid (Matusik et al. 2003; its geometry: `brdffit.merl_grid`) at bin centres, φh = 0,
 θh_i = ((i + ½)/90)² · π/2, θd_j = (j + ½)/90 · π/2, φd_k = (k + ½)/180 · π, keeping bins with θi < 80° and
@@ -32,7 +32,7 @@ class MeasurementSet(NamedTuple):
 
     wi: Array  # (N, 3) toward the light
     wo: Array  # (N, 3) toward the viewer
-    weight: Array  # (N,) measure weights, DESIGN.md §5 (subsets: scaled so Σw keeps the full-set total)
+    weight: Array  # (N,) measure weights, docs/metric.md (subsets: scaled so Σw keeps the full-set total)
     cos_i: Array  # (N,) = wi[:, 2]
     theta_h: Array  # (N,) bin-centre angles
     theta_d: Array
@@ -107,13 +107,13 @@ def _build(strides: tuple[int, int, int], max_theta_deg: float, x64: bool) -> Me
 
 
 def measurement_set(stride=1, max_theta_deg: float = 80.0) -> MeasurementSet:
-    """The MERL bin centres with θi, θo < max_theta_deg (DESIGN.md §5); `stride` an int or (s_h, s_d, s_phi)
+    """The MERL bin centres with θi, θo < max_theta_deg (docs/metric.md); `stride` an int or (s_h, s_d, s_phi)
     takes one bin per group of s bins along each axis (quick subsets). Cached per arguments."""
     return _build(_strides(stride), float(max_theta_deg), x64_enabled())
 
 
 def standard_set() -> MeasurementSet:
-    """The standard measurement set of DESIGN.md §5 (= `measurement_set(1)`)."""
+    """The standard measurement set of docs/metric.md (= `measurement_set(1)`)."""
     return measurement_set(1)
 
 

@@ -3,7 +3,7 @@ bin-centre angles and widths, the flat index, the bin of given angles or directi
 bin centres. Used by the `.binary` reader (`brdffit.data.merl`), the measurement set (`brdffit.measure`)
 and the synthetic bank's per-bin noise; it reads no file.
 
-Axes (DESIGN.md §5, §6), in Rusinkiewicz 1998 coordinates with φh dropped (isotropy):
+Axes (docs/metric.md, docs/formats.md), in Rusinkiewicz 1998 coordinates with φh dropped (isotropy):
 - θh: 90 bins, non-linear — bin i covers sqrt(θh/(π/2))·90 ∈ [i, i+1) (finer near the specular peak), centre
   θh_i = ((i + ½)/90)² · π/2, width Δθh_i = ((i+1)² − i²)/90² · π/2;
 - θd: 90 bins, bin j covers θd/(π/2)·90 ∈ [j, j+1), centre (j + ½)/90 · π/2, width π/180;

@@ -1,4 +1,4 @@
-"""Error metrics between model values and data values on a measurement set (DESIGN.md §5).
+"""Error metrics between model values and data values on a measurement set (docs/metric.md).
 
 Every metric takes f_model (N, 3), f_data (N, 3) in 1/sr (not multiplied by cos θi) and the `MeasurementSet`
 they were sampled on, and returns a float64 scalar (a JAX array; all metrics are jit- and grad-traceable).
@@ -31,7 +31,7 @@ def _prepare(f_model, f_data, mset):
 
 @jax.jit
 def ngan_error(f_model, f_data, mset):
-    """Ngan et al. 2005 error, exactly DESIGN.md §5:
+    """Ngan et al. 2005 error, exactly docs/metric.md:
     E = sqrt( Σ_b w_b Σ_c [cos θi,b (f_model,c(b) − f_data,c(b))]² / (3 Σ_b w_b) ) over valid bins b."""
     model, data, w, c = _prepare(f_model, f_data, mset)
     sq = jnp.sum((c * (model - data)) ** 2, axis=-1)

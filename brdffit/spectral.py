@@ -1,4 +1,4 @@
-"""Spectral complex IOR of real materials → Fresnel reflectance in linear sRGB (DESIGN.md §6 "Spectral n,k").
+"""Spectral complex IOR of real materials → Fresnel reflectance in linear sRGB (docs/formats.md "Spectral n,k").
 
 Pipeline
 --------

@@ -1,4 +1,4 @@
-"""Measurement sets and their weights (DESIGN.md §5), and the error metrics (Ngan 2005, Löw 2012 E2)."""
+"""Measurement sets and their weights (docs/metric.md), and the error metrics (Ngan 2005, Löw 2012 E2)."""
 
 import math
 

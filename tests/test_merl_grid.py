@@ -1,4 +1,4 @@
-"""The MERL grid geometry (brdffit.merl_grid; Matusik et al. 2003, DESIGN.md §5-6): bins tile the axes,
+"""The MERL grid geometry (brdffit.merl_grid; Matusik et al. 2003, docs/metric.md-6): bins tile the axes,
 centres fall in their own bins, and the φh = 0 direction helper broadcasts."""
 
 import jax.numpy as jnp

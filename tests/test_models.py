@@ -1,4 +1,4 @@
-"""BRDF models: formulas (against independent numpy transcriptions of DESIGN.md §4), reciprocity, positivity,
+"""BRDF models: formulas (against independent numpy transcriptions of docs/models.md), reciprocity, positivity,
 horizon, white-furnace albedo (deterministic product Gauss–Legendre quadrature), AD safety, the microfacet
 family and its names."""
 
@@ -62,7 +62,7 @@ def random_params(model, rng):
     return p
 
 
-# ------------------------------------------------------------------ formulas (DESIGN.md §4, numpy)
+# ------------------------------------------------------------------ formulas (docs/models.md, numpy)
 
 
 def _schlick(f0, c):

@@ -68,7 +68,7 @@ def test_jax_matches_numpy_forward_pass(nbrdf_dir, name):
     assert got.shape == (len(ANGLES), 3)
     assert np.all(expected > 0)
     np.testing.assert_allclose(got, expected, rtol=1e-6, atol=0)
-    # the inputs are exactly DESIGN.md §6: (sin θh, 0, cos θh, d)
+    # the inputs are exactly docs/formats.md: (sin θh, 0, cos θh, d)
     x = np.asarray(nbrdf_inputs(wi, wo))
     np.testing.assert_allclose(x[:, 0], np.sin(th), atol=1e-12)
     np.testing.assert_allclose(x[:, 1], 0.0, atol=1e-12)

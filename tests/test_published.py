@@ -12,7 +12,7 @@ from brdffit.data.published import (
 from brdffit.errors import DataError
 
 REGISTRY_NAMES = {"ward", "ward-duer", "blinn-phong", "lafortune", "cook-torrance", "ashikhmin-shirley", "he"}
-# DESIGN.md §4: our parameter names of each fitted model (besides kd, ks)
+# docs/models.md: our parameter names of each fitted model (besides kd, ks)
 SHAPE_PARAMS = {
     "ward": {"alpha"},
     "ward-duer": {"alpha"},

@@ -1,4 +1,4 @@
-"""CLI verb `report` (DESIGN.md §8): Ngan-style error tables and figures (`brdffit.report.build_report`).
+"""CLI verb `report` (docs/cli.md): Ngan-style error tables and figures (`brdffit.report.build_report`).
 
     brdffit report [DATA...] [--published DIR] [--out DIR] [--results FILE] [--model NAME ...]
                    [--show MATERIAL ...] [--no-render] [--quick]

@@ -1,4 +1,4 @@
-"""Reflectance data readers (DESIGN.md §6).
+"""Reflectance data readers (docs/formats.md).
 
 - `material`: `Material`, one reflectance target behind one interface (what every loader returns).
 - `merl`: MERL `.binary` tables (Matusik et al. 2003): read, write, bin lookups, export of a model.

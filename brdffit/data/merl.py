@@ -1,6 +1,6 @@
 """MERL `.binary` BRDF tables (Matusik, Pfister, Brand, McMillan 2003, "A Data-Driven Reflectance Model").
 
-File format (DESIGN.md §6): three little-endian int32 dims (90, 90, 180) = (θh, θd, φd) bins, then 3·N
+File format (docs/formats.md): three little-endian int32 dims (90, 90, 180) = (θh, θd, φd) bins, then 3·N
 little-endian float64 values, all R, then all G, then all B, flat index `phi_d + 180·(theta_d + 90·theta_h)`.
 Physical values (1/sr) are the file's numbers times 1/1500, 1.15/1500, 1.66/1500 for R, G, B.
 
@@ -125,7 +125,7 @@ class MerlTable:
 
 
 def lookup(table: MerlTable, wi, wo) -> jax.Array:
-    """Table value (..., 3) in 1/sr for direction pairs (..., 3): nearest bin (DESIGN.md §6 indices, φd folded
+    """Table value (..., 3) in 1/sr for direction pairs (..., 3): nearest bin (docs/formats.md indices, φd folded
     into [0, π), clamped), NaN in invalid bins, 0 where either direction is below the horizon. JAX-traceable.
     """
     return _lookup(table.flat, jnp.asarray(wi), jnp.asarray(wo))

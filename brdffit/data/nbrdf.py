@@ -1,7 +1,7 @@
 """Neural BRDFs (Sztrajman, Rainer, Ritschel, Weyrich 2021, "Neural BRDF Representation and Importance
 Sampling"): one small MLP per material, stored as Keras HDF5, evaluated here in JAX in float64.
 
-Layout (DESIGN.md §6): datasets `dense_k/dense_k/kernel:0` (in, out) and `dense_k/dense_k/bias:0` (out,) for
+Layout (docs/formats.md): datasets `dense_k/dense_k/kernel:0` (in, out) and `dense_k/dense_k/bias:0` (out,) for
 k = 1, 2, 3 — a 6-21-21-3 network with ReLU, ReLU, then max(exp(x) − 1, 0). Input, from the Rusinkiewicz
 coordinates of (wi, wo) with φh dropped (isotropy): (sin θh, 0, cos θh, dx, dy, dz), d = (sin θd cos φd,
 sin θd sin φd, cos θd). Output: linear RGB BRDF in 1/sr (the scaled MERL values it was trained on); zero
@@ -72,7 +72,7 @@ def read_nbrdf(path) -> NbrdfWeights:
 
 
 def nbrdf_inputs(wi, wo):
-    """Network input (..., 6) = (sin θh, 0, cos θh, dx, dy, dz) of direction pairs (DESIGN.md §6)."""
+    """Network input (..., 6) = (sin θh, 0, cos θh, dx, dy, dz) of direction pairs (docs/formats.md)."""
     theta_h, _, theta_d, phi_d = io_to_half_diff(wi, wo)
     st = jnp.sin(theta_d)
     return jnp.stack(

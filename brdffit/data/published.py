@@ -2,7 +2,7 @@
 
 Sources: Ngan, Durand, Matusik 2005, "Experimental Analysis of BRDF Models" (7 models × the MERL materials,
 `ngan_*.fit`); Löw et al. 2012 (`low_*.fit`); Bagher et al. 2012 (`bagher_sgd.fit`). One entry per line
-(DESIGN.md §6); `#` starts a comment, blank lines are skipped:
+(docs/formats.md); `#` starts a comment, blank lines are skipped:
 
     entry := NAME '=' call
     call  := IDENT '(' [arg {',' arg}] ')'
@@ -11,7 +11,7 @@ Sources: Ngan, Durand, Matusik 2005, "Experimental Analysis of BRDF Models" (7 m
 
 The expected shape of an entry is `Aggregate(Lambertian(albedo = ...), Model(field = ..., ...))` or a bare
 `Model(...)`. The text is tokenized and parsed by hand — never evaluated. `to_registry` maps the seven Ngan
-model classes (DESIGN.md §4) and Löw's four (docs/formats.md) onto registry names and parameter names, and
+model classes (docs/models.md) and Löw's four (docs/formats.md) onto registry names and parameter names, and
 `fit_metric` says which error metric each fit was made with; other classes (Bagher's) are not mappable and are
 reported, not refused.
 """
@@ -26,7 +26,7 @@ from brdffit.errors import DataError
 
 # ------------------------------------------------------------------------------------------------ mapping
 # Ngan class -> (registry name, {published field -> our parameter}); "albedo" of the model is always ks and
-# the Lambertian albedo kd (DESIGN.md §4).
+# the Lambertian albedo kd (docs/models.md).
 NGAN_CLASSES: dict[str, tuple[str, dict[str, str]]] = {
     "NganWard": ("ward", {"albedo": "ks", "roughness": "alpha"}),
     "NganWardDuer": ("ward-duer", {"albedo": "ks", "roughness": "alpha"}),

@@ -1,6 +1,6 @@
 """`load_materials`: the `Material`s (`brdffit.data.material`) of DATA arguments, whatever their source.
 
-A DATA spec (DESIGN.md §8) is a MERL `.binary` (Matusik et al. 2003), an NBRDF `.h5` (Sztrajman et al. 2021),
+A DATA spec (docs/cli.md) is a MERL `.binary` (Matusik et al. 2003), an NBRDF `.h5` (Sztrajman et al. 2021),
 a directory (every `.binary` and `.h5` directly in it, sorted by name), or `synthetic:NAME` / `synthetic:all`
 (the synthetic bank, `brdffit.data.synthetic`).
 """

@@ -1,4 +1,4 @@
-"""The synthetic bank: materials built from models outside the fitted family (DESIGN.md §6).
+"""The synthetic bank: materials built from models outside the fitted family (docs/formats.md).
 
 Each one (a `Recipe`) is a sum of registry-model components, evaluated in float64 — two lobes of different width,
 GGX on Oren–Nayar, conductor Fresnel from measured spectral n,k (via `brdffit.spectral`), Disney with

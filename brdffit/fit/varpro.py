@@ -73,7 +73,7 @@ class Target(NamedTuple):
 
 def target(mset: MeasurementSet, data) -> Target:
     """The data with its residual weights: q = w cos²θi / (3W) over valid bins (W = their Σw, so
-    E² = Σ q (f_p − f)², DESIGN §5), s² = q / Σ q d²; invalid bins get zero weight and zero data."""
+    E² = Σ q (f_p − f)², docs/metric.md), s² = q / Σ q d²; invalid bins get zero weight and zero data."""
     valid = metrics.valid_mask(data)
     w = jnp.where(valid, mset.weight, 0.0)
     q = w * mset.cos_i**2 / (3.0 * jnp.sum(w))

@@ -1,4 +1,4 @@
-"""Microfacet models: the fitted `cook-torrance`, `ggx`, `beckmann` (DESIGN.md §4) and the composable
+"""Microfacet models: the fitted `cook-torrance`, `ggx`, `beckmann` (docs/models.md) and the composable
 `microfacet` family (NDF × shadowing × Fresnel).
 
 Microfacet BRDF (Walter et al. 2007, Eq. 20): f = D(h) G(wi, wo) F(h·wi) / (4 cos θi cos θo), h the half vector.
@@ -49,7 +49,7 @@ ALPHA = Param("alpha", 0.001, 1.5, 0.2, doc="microfacet roughness α (GGX/Beckma
 
 def cook_torrance_lobe(p, wi, wo):
     """D_Beckmann(m) · G_vgroove · F(f0, h·wi) / (π cos θi cos θo) (Cook & Torrance 1982 as in Ngan et al.
-    2005 / DESIGN.md §4; Beckmann D, Walter et al. 2007 Eq. 25; V-groove G; Schlick 1994 F)."""
+    2005 / docs/models.md; Beckmann D, Walter et al. 2007 Eq. 25; V-groove G; Schlick 1994 F)."""
     m, ci, co, h, hwi = _frame(wi, wo)
     d = nd.d_beckmann(h[..., 2], p["m"])
     g = sh.g_vgroove(wi, wo, h)

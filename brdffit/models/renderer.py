@@ -23,7 +23,7 @@ renderer without approximation (docs/export.md).
   1, as the extension says). No parameter enters linearly (Schlick's F90 and the (1 − max F) diffuse weight
   make every colour affine), so this is a plain `Model`: every parameter is a shape parameter.
 
-Neither is in the DESIGN.md §4 fitted set (`fitted=False`: the report does not run them), but both can be
+Neither is in the docs/models.md fitted set (`fitted=False`: the report does not run them), but both can be
 fitted with `brdffit fit --model NAME` where the engine supports their parameters.
 """
 

@@ -1,6 +1,6 @@
 """Evaluate a small array function (a BRDF, a texture) on `V` vectors of scalars, component by component.
 
-Models in the registry are written on (..., 3) arrays (DESIGN.md §3). Inside the tracer, which works on one
+Models in the registry are written on (..., 3) arrays (docs/conventions.md). Inside the tracer, which works on one
 ray at a time under `jax.vmap`, such arrays become (N, 3) arrays whose size-3 minor axis XLA's CPU backend
 handles poorly (strided slices, small reductions, copies between fusions) — a model evaluation costs ~10×
 the same arithmetic on separate (N,) arrays. `scalarize(fn, *vectors)` therefore traces `fn` once for a

@@ -1,7 +1,7 @@
 """Scenes: surfaces, lights, objects, and the preset scenes of `brdffit render`.
 
 Surfaces (`Surface`, how the tracer shades an object):
-- a BRDF surface: any callable f(wi, wo) -> (..., 3) in the local shading frame (normal +z, DESIGN.md §3),
+- a BRDF surface: any callable f(wi, wo) -> (..., 3) in the local shading frame (normal +z, docs/conventions.md),
   optionally multiplied by a texture of the world position — a registry model with params
   (`from_model`), a fitted result (`from_result`, a results.jsonl line), or measured data evaluated
   directly (`from_measured`, a `brdffit.data.material.Material`; NaN, invalid data, shades as 0);

@@ -1,4 +1,4 @@
-"""`brdffit report`: Ngan-style error tables and figures for a set of materials (DESIGN.md §5, §8).
+"""`brdffit report`: Ngan-style error tables and figures for a set of materials (docs/metric.md, docs/cli.md).
 
 With no DATA the report runs on `synthetic:all` (the embedded bank, no downloads) into `reports/synthetic`.
 Every model is fitted to every material with `brdffit.batch.run_fits`, resuming into `<out>/params.jsonl`,
@@ -65,7 +65,7 @@ def default_models() -> list[str]:
 def report_config():
     """Fit config of the fits the report makes itself: the fitter's defaults (grid starts and LM on the
     (1, 3, 6) subset, LM polish on the full standard set), so every table number is the optimum on the
-    standard set of DESIGN §5."""
+    standard set of docs/metric.md."""
     from brdffit.fit import FitConfig
 
     return FitConfig()

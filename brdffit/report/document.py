@@ -82,7 +82,7 @@ def _data_section(d: Doc, c: ReportContent) -> None:
     table, timing, mach = c.table, c.timing, c.machine
     d.h(2, "Data, metric, machine")
     d.ul(prose.data_text(c.specs, c.materials))
-    d.p("**Metric** (DESIGN.md §5), the Ngan et al. 2005 error on the standard measurement set:")
+    d.p("**Metric** (docs/metric.md), the Ngan et al. 2005 error on the standard measurement set:")
     d.code(prose.METRIC_TEXT)
     d.p(prose.recomputation_text(table))
     cfg = timing["config"]

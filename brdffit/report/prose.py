@@ -127,9 +127,9 @@ def channel_scale_text(table) -> str:
     scales measured on this data."""
     scales = np.array([s for s in table.channel_scale.values() if all(np.isfinite(s)) and s[0] > 0])
     note = ("**Channel scale.** MERL's data carries per-channel scale factors, G and B 1.15× and 1.66× relative "
-            "to R (DESIGN §6); a fit made to data without them has G and B that much lower than this data. So the "
-            "published error is shown both as given and with the published model's G, B output multiplied by "
-            "(1.15, 1.66), and the comparison is fair both ways.")
+            "to R (docs/formats.md); a fit made to data without them has G and B that much lower than this "
+            "data. So the published error is shown both as given and with the published model's G, B output "
+            "multiplied by (1.15, 1.66), and the comparison is fair both ways.")
     if scales.size:
         rel_s = scales / scales[:, :1]
         note += (f" Check from this data: the least-squares per-channel scale that best matches each published fit "

@@ -10,7 +10,7 @@ import numpy as np
 
 from brdffit.report.table import Table
 
-GB_SCALE = (1.0, 1.15, 1.66)  # MERL's per-channel factors of G and B relative to R (DESIGN §6)
+GB_SCALE = (1.0, 1.15, 1.66)  # MERL's per-channel factors of G and B relative to R (docs/formats.md)
 
 
 @functools.cache

@@ -139,7 +139,7 @@ def lambda_ggx(cos_t, alpha):
 
 
 def lambda_beckmann(cos_t, alpha):
-    """Exact Smith Λ of Beckmann (Walter et al. 2007, Eq. 27 with G1 = 1/(1 + Λ); DESIGN.md §4):
+    """Exact Smith Λ of Beckmann (Walter et al. 2007, Eq. 27 with G1 = 1/(1 + Λ); docs/models.md):
     Λ = (erf(a) − 1)/2 + exp(−a²)/(2a√π), a = 1/(α tan θ) = cos θ/(α sin θ).
 
     Λ = 0 at normal incidence (a = ∞), +inf at the horizon (a = 0; also for |cos θ| < 1e-150); uses |cos θ|.

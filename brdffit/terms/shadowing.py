@@ -48,7 +48,7 @@ def _safe_pos(x):
 
 
 def g_vgroove(wi, wo, h):
-    """Cook & Torrance 1982 V-groove term (after Torrance & Sparrow 1967), DESIGN.md §4:
+    """Cook & Torrance 1982 V-groove term (after Torrance & Sparrow 1967), docs/models.md:
     G = min(1, 2 cos θh cos θo/(h·wo), 2 cos θh cos θi/(h·wi)); 0 where a direction is below the horizon."""
     ch = h[..., 2]
     okh_o, hwo = _safe_pos(dot(h, wo))
