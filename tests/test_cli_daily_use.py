@@ -158,7 +158,7 @@ def test_all_nan_merl_file_is_named(tmp_path, capsys):
 
 def test_merl_class_table_is_package_data_found_from_any_folder(tmp_path):
     script = (
-        "import importlib.resources, brdffit.report.build as b\n"
+        "import importlib.resources, brdffit.report as b\n"
         "p = importlib.resources.files('brdffit.data') / 'merl_classes.csv'\n"
         "assert p.is_file(), p\n"
         "c = b.merl_classes()\n"
