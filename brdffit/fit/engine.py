@@ -325,7 +325,7 @@ def fit_sampled(materials: Sequence, data_c, data_f, model_name: str, config: Fi
 
 
 def fit_materials(materials: Sequence, model_name: str, config: FitConfig = FitConfig()) -> list[FitResult]:
-    """Fit `model_name` to `materials` (brdffit.data.sources.Material) as one batch; returns FitResults."""
+    """Fit `model_name` to `materials` (brdffit.data.material.Material) as one batch; returns FitResults."""
     data_c, data_f = sample_materials(materials, config)
     return fit_sampled(materials, data_c, data_f, model_name, config)
 

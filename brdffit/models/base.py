@@ -125,7 +125,8 @@ def linear_model(
     With one albedo (the default, `ks`) `lobe_fn` returns (..., 3); with several it returns (L, ..., 3), one
     lobe per albedo param in `lobe_albedos` (e.g. a two-lobe model with `ks`, `ks2`). `diffuse=False` drops
     the kd/π term (the model is then the lobes alone). `identifiable` (see `FitSpace`) gives a model without
-    a reparametrised `space` the ranges in which the measurement set determines its shape params.
+    a reparametrised `space` the ranges in which the measurement set determines its shape params. `fitted`
+    (default False) marks the Ngan et al. 2005 fitted set only.
     """
     shape_params = tuple(shape_params)
     lobe_albedos = tuple(lobe_albedos) if lobe_fn is not None else ()
@@ -156,7 +157,7 @@ def linear_model(
         shape_params=shape_params,
         lobe_albedos=lobe_albedos,
         diffuse=diffuse,
-        fitted=kw.pop("fitted", True),
+        fitted=kw.pop("fitted", False),
         **kw,
     )
 

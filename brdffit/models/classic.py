@@ -67,6 +67,7 @@ LAMBERT = register(
         None,
         "Lambertian diffuse f = kd/π (Lambert 1760); no lobe. Energy conserving for kd ≤ 1 (albedo = kd).",
         energy_conserving=True,
+        fitted=True,
     )
 )
 
@@ -93,6 +94,7 @@ WARD = register(
         sampling_roughness=roughness_of("alpha"),
         identifiable=(("alpha", 0.03, 0.5),),
         counterparts=(("mirror", "lafortune"),),
+        fitted=True,
     )
 )
 
@@ -135,6 +137,7 @@ WARD_DUER = register(
         "Ward with Dür's normalisation: kd/π + ks exp(−tan²θh/α²)/(4πα² cosθi cosθo).",
         sampling_roughness=roughness_of("alpha"),
         identifiable=(("alpha", 0.03, 0.5),),
+        fitted=True,
     )
 )
 
@@ -161,6 +164,7 @@ BLINN_PHONG = register(
         sampling_roughness=roughness_of_exponent(),
         identifiable=(("n", 5.0, 2000.0),),
         counterparts=(("mirror", "phong"),),
+        fitted=True,
     )
 )
 
@@ -187,6 +191,7 @@ PHONG = register(
         energy_conserving=True,
         sampling_roughness=roughness_of_exponent(),
         identifiable=(("n", 5.0, 2000.0),),
+        fitted=True,
     )
 )
 
@@ -253,6 +258,7 @@ LAFORTUNE = register(
         "Lafortune 1997 single isotropic lobe: kd/π + ks (n+2)/(2π) (max(0, Cxy xy + Cz z)/max|C|)^n.",
         space=LAFORTUNE_SPACE,
         sampling_roughness=roughness_of_exponent(),
+        fitted=True,
     )
 )
 
@@ -287,5 +293,6 @@ ASHIKHMIN_SHIRLEY = register(
         sampling_roughness=roughness_of_exponent(),
         identifiable=(("n", 5.0, 2000.0), ("rs", 0.02, 0.9)),
         furnace_params=(("rs", 1.0),),
+        fitted=True,
     )
 )

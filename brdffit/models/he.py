@@ -427,6 +427,7 @@ if "he" in REGISTRY:  # re-import (e.g. importlib.reload): keep the first regist
 else:
     MODEL = register(
         linear_model(
-            "he", SHAPE_PARAMS, lobe, SUMMARY, reciprocal=True, energy_conserving=False, rgb_lobe=True, space=SPACE
+            "he", SHAPE_PARAMS, lobe, SUMMARY, reciprocal=True, energy_conserving=False, rgb_lobe=True, space=SPACE,
+            fitted=True,
         )
     )

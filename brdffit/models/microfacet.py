@@ -66,6 +66,7 @@ COOK_TORRANCE = register(
         sampling_roughness=roughness_of("m"),
         identifiable=(("m", 0.05, 0.6), ("f0", 0.02, 0.9)),
         counterparts=(("mirror", "lafortune"),),
+        fitted=True,
     )
 )
 
@@ -98,6 +99,7 @@ GGX = register(
         sampling_roughness=roughness_of("alpha"),
         identifiable=(("alpha", 0.03, 0.6), ("f0", 0.02, 0.9)),
         furnace_params=(("f0", 1.0),),
+        fitted=True,
     )
 )
 BECKMANN = register(
@@ -110,6 +112,7 @@ BECKMANN = register(
         sampling_roughness=roughness_of("alpha"),
         identifiable=(("alpha", 0.03, 0.6), ("f0", 0.02, 0.9)),
         furnace_params=(("f0", 1.0),),
+        fitted=True,
     )
 )
 

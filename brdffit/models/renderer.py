@@ -23,8 +23,9 @@ renderer without approximation (docs/export.md).
   1, as the extension says). No parameter enters linearly (Schlick's F90 and the (1 − max F) diffuse weight
   make every colour affine), so this is a plain `Model`: every parameter is a shape parameter.
 
-Neither is in the docs/models.md fitted set (`fitted=False`: the report does not run them), but both can be
-fitted with `brdffit fit --model NAME` where the engine supports their parameters.
+Neither is in the Ngan fitted set (`fitted=False`: the report does not run them). `mitsuba-roughconductor` is
+fitted with `brdffit fit --model mitsuba-roughconductor` like any linear-in-albedo model; `gltf-pbr` has no
+linear albedo, so the engine (variable projection) cannot fit it: it is evaluated, rendered and exported.
 """
 
 from __future__ import annotations
