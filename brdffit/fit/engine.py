@@ -88,7 +88,8 @@ class FitConfig:
 
 @dataclass
 class FitResult:
-    """One (material, model) fit, in the form of a results.jsonl line (docs/formats.md)."""
+    """One (material, model) fit, in the form of a results.jsonl line (docs/formats.md): `error` is the Ngan
+    error and `e2` Löw's E2 of the final params, both on the fit's full set (the standard set by default)."""
 
     material: str
     model: str
@@ -100,6 +101,7 @@ class FitResult:
     source: str = ""
     at_bound: list = field(default_factory=list)
     notes: list = field(default_factory=list)
+    e2: float | None = None
 
     def to_json(self) -> dict:
         return {
@@ -107,6 +109,7 @@ class FitResult:
             "model": self.model,
             "params": self.params,
             "error": self.error,
+            "e2": self.e2,
             "seconds": self.seconds,
             "iterations": self.iterations,
             "converged": self.converged,
@@ -175,7 +178,7 @@ def _fit_low_e2(proj: Projection, u, params, data, mset: MeasurementSet, config:
 def _batch_fitter(model_name: str, config: FitConfig):
     """The jitted batch fit of one model, compiled once per (model, config, data shapes).
 
-    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f) -> (u, steps, converged, params, error).
+    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f) -> (u, steps, converged, params, (Ngan error, E2)).
     The measurement sets are arguments, not closed-over constants, so they are not baked into the program.
     """
     model = get_model(model_name)
@@ -211,8 +214,10 @@ def _batch_fitter(model_name: str, config: FitConfig):
             params, n2, conv = _fit_low_e2(proj, u, params, data_f, mset_f, config)
             n = n + n2
         # the table's number: recomputed from the final params through the model's own eval (not the residual)
-        error = metrics.ngan_error(model.eval(model.params_from(params), mset_f.wi, mset_f.wo), data_f, mset_f)
-        return u, n, conv, params, error
+        # and Löw's E2 on the same set and values, so that a report needs no second pass over the fits
+        values = model.eval(model.params_from(params), mset_f.wi, mset_f.wo)
+        error = metrics.ngan_error(values, data_f, mset_f)
+        return u, n, conv, params, (error, metrics.low_e2(values, data_f, mset_f))
 
     def batch(data_c, data_f, mset_c, mset_f):
         if len(jax.devices()) > 1:  # vmap, so the sharded material axis is partitioned across devices
@@ -252,7 +257,8 @@ def fit_arrays(
     """Fit one model to a batch of materials given their values on the coarse and full sets.
 
     data_coarse (M, Nc, 3), data_full (M, N, 3): NaN marks invalid bins. Returns one dict per material with
-    `params` (plain floats / RGB lists), `error` (Ngan error), `iterations`, `converged`, `at_bound`, `notes`.
+    `params` (plain floats / RGB lists), `error` (Ngan error), `e2` (Löw E2, both on the full set),
+    `iterations`, `converged`, `at_bound`, `notes`.
     """
     require_x64("the fitter (brdffit.fit.fit_arrays)")
     model = get_model(model_name)
@@ -267,8 +273,8 @@ def fit_arrays(
     fitter, space = _batch_fitter(model_name, config)
     dc = _device_put_batch(_pad_batch(data_coarse, m))
     dfull = _device_put_batch(_pad_batch(data_full, m))
-    u, steps, conv, params, errors = jax.block_until_ready(fitter(dc, dfull, mset_coarse, mset_full))
-    u, steps, conv, errors = (np.asarray(a)[:m] for a in (u, steps, conv, errors))
+    u, steps, conv, params, (errors, e2s) = jax.block_until_ready(fitter(dc, dfull, mset_coarse, mset_full))
+    u, steps, conv, errors, e2s = (np.asarray(a)[:m] for a in (u, steps, conv, errors, e2s))
     params = {k: np.asarray(v)[:m] for k, v in params.items()}
     out = []
     for i in range(m):
@@ -291,6 +297,7 @@ def fit_arrays(
             {
                 "params": named,
                 "error": error,
+                "e2": float(e2s[i]),
                 "iterations": int(steps[i]),
                 "converged": bool(conv[i]) and "nan" not in notes,
                 "at_bound": at_bound,

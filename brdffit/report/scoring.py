@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 
@@ -54,9 +55,22 @@ def _scorer():
     return score
 
 
+def scored_on_standard_set(rec: dict) -> bool:
+    """Whether a record's own `error` and `e2` are its errors on the standard set: it says it was fitted with
+    the Ngan objective and a full set of stride (1, 1, 1) (`settings`), and carries both numbers."""
+    cfg = (rec.get("settings") or {}).get("config") or {}
+    return (
+        list(cfg.get("full_stride", ())) == [1, 1, 1]
+        and cfg.get("metric") == "ngan"
+        and all(isinstance(rec.get(k), int | float) and math.isfinite(rec[k]) for k in ("error", "e2"))
+    )
+
+
 def evaluate(table: Table, materials, published: dict | None, stream=None) -> None:
-    """Fill the standard-set columns of `table`: E2 and a recomputed Ngan error of every fit and the errors of
-    the published params (as given and G, B rescaled), one standard-set sampling per material."""
+    """Fill the standard-set columns of `table`: the Ngan error and E2 of every fit and the errors of the
+    published params (as given and G, B rescaled). A fit made on the standard set brings both numbers in its
+    record (`scored_on_standard_set`); only the others (subset or E2-objective fits, records of older versions)
+    and the published params are evaluated here, one standard-set sampling per material that needs one."""
     import jax.numpy as jnp
 
     from brdffit.measure import standard_set
@@ -64,20 +78,29 @@ def evaluate(table: Table, materials, published: dict | None, stream=None) -> No
     mset = standard_set()
     score = _scorer()
     for i, mat in enumerate(materials):
-        if stream is not None:
-            stream.write(f"\rscoring on the standard set: {i + 1}/{len(materials)} {mat.name:<30}")
-            stream.flush()
-        data = jnp.asarray(mat.sample(mset))
+        todo = []
         for model in table.models:
             rec = table.records.get((mat.name, model))
             if rec is None:
                 continue
+            if scored_on_standard_set(rec):
+                table.ngan[(mat.name, model)] = float(rec["error"])
+                table.e2[(mat.name, model)] = float(rec["e2"])
+            else:
+                todo.append((model, rec))
+        pubs = [(model, params) for (pm, model), params in (published or {}).items() if pm == mat.name]
+        if not todo and not pubs:
+            continue
+        if stream is not None:
+            stream.write(f"\rscoring on the standard set: {i + 1}/{len(materials)} {mat.name:<30}")
+            stream.flush()
+        data = jnp.asarray(mat.sample(mset))
+        for model, rec in todo:
             ngan, e2, _, _ = score(_model_values(model, rec["params"], mset), data, mset)
             table.ngan[(mat.name, model)] = float(ngan)
             table.e2[(mat.name, model)] = float(e2)
-        for (pm, model), params in (published or {}).items():
-            if pm != mat.name:
-                continue
+        for model, params in pubs:
+            pm = mat.name
             ngan, _, gb, scale = score(_model_values(model, params, mset), data, mset)
             table.published[(pm, model)] = float(ngan)
             table.published_gb[(pm, model)] = float(gb)
