@@ -21,11 +21,12 @@ HE_FITS = SHARED / "data" / "published_fits" / "ngan_he.fit"
 EPS = 2.220446049250313e-16
 LAM = (0.645, 0.526, 0.444)
 RTOL = 1e-10
-# Absolute floor of the comparisons. XLA on CPU flushes subnormals to zero, Python (like BBM's g++ build) keeps
-# them; where every channel's series terms are subnormal this changes BBM's adaptive stop (a term 0 never stops
-# the sum, a subnormal one may), so lobe values below ~1e-250 differ (measured: all mismatches < 1e-260, lobe
-# peaks 1e-4 .. 1e4). Nothing physical is that small; above the floor the agreement is ~1e-12 relative.
-ATOL = 1e-200
+# Absolute floor of the comparisons with the reference. (1) The lobe truncates the series where a bound on its
+# value is below he.TRUNC (1e-30 1/sr per unit ks; see he._series_bound): there it returns 0. (2) XLA on CPU
+# flushes subnormals to zero, Python (like BBM's g++ build) keeps them; where every channel's series terms are
+# subnormal this changes BBM's adaptive stop, so values below ~1e-250 differ. Nothing physical is that small (lobe
+# peaks 1e-4 .. 1e4); above the floor the agreement is ~1e-12 relative.
+ATOL = he.TRUNC
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -358,7 +359,7 @@ def test_published_fits_whole_brdf(published_fits):
         f = model_eval(model.params_from(p), wi, wo)
         lobe = ref_batch(wi, wo, p["sigma"], p["tau"], p["eta"])[0]
         ref = np.asarray(p["kd"]) / math.pi + np.asarray(p["ks"]) * lobe
-        _assert_close(f, ref, rtol=1e-10, atol=1e-20 if p["eta"] == 1.0 else ATOL)
+        _assert_close(f, ref, rtol=1e-10, atol=1e-20 if p["eta"] == 1.0 else ATOL * max(p["ks"]))
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -590,13 +591,51 @@ def test_batch_shapes_and_chunking(monkeypatch):
 
 
 # --------------------------------------------------------------------------------------------------------------
-# The adaptive series (packed live pairs, early exit, custom JVP) against the previous fixed 64-term loop
+# The prepared lobe (he.prepare + he.lobe_prepared: per-pair geometry once, hand-written partials, truncated
+# series) against a frozen copy of the previous implementation (closed-form factors as in he.py before the
+# prepared geometry, every pair through all 64 series terms with BBM's stop as a mask, tangents by JAX AD)
 # --------------------------------------------------------------------------------------------------------------
+
+_A_MAX, _COS_FLOOR = 30.0, 1e-100
+
+
+def _old_arg_a(sigma0, tau, cos_t):
+    sin_t = jnp.sqrt(jnp.maximum(0.0, 1.0 - cos_t * cos_t))
+    ok = 2.0 * sigma0 * sin_t * _A_MAX > tau * cos_t
+    den = jnp.where(ok, 2.0 * sigma0 * sin_t, 1.0)
+    a = jnp.where(ok, tau * cos_t / den, _A_MAX)
+    return a, ok, jnp.where(ok, sin_t, 0.0) / cos_t
+
+
+def _old_s1(sigma0, tau, cos_t):
+    a, ok, _ = _old_arg_a(sigma0, tau, cos_t)
+    q = 2.0 * math.sqrt(math.pi) * a * (1.0 - 0.5 * jax.scipy.special.erfc(a))
+    return jnp.where(ok & (sigma0 >= EPS), q / (q + jnp.exp(-a * a)), 1.0)
+
+
+def _old_sigma(sigma0, tau, ci, co):
+    def k(c):
+        a, ok, tan_t = _old_arg_a(sigma0, tau, c)
+        return jnp.where(ok, tan_t * jax.scipy.special.erfc(a), 0.0)
+
+    f0 = (k(ci) + k(co)) / math.sqrt(8.0 * math.pi)
+    big = f0 > 1.0
+    x = jnp.where(big, jnp.sqrt(2.0 * jnp.log(jnp.where(big, f0, 2.0))), f0)
+    x = jax.lax.fori_loop(0, 4, lambda _, x: x - (x - f0 * jnp.exp(-0.5 * x * x)) / (1.0 + x * x), x)
+    return jnp.where(sigma0 > EPS, sigma0 / jnp.sqrt(1.0 + x * x), 0.0)
+
+
+def _old_fresnel(eta, c):
+    e2m1 = (eta - 1.0) * (eta + 1.0)
+    gpc = jnp.sqrt(jnp.maximum(0.0, e2m1 + c * c)) + c
+    gmc = e2m1 / gpc
+    r1, r2 = gmc / gpc, (c * gpc - 1.0) / (c * gmc + 1.0)
+    return jnp.maximum(0.0, 0.5 * r1 * r1 * (1.0 + r2 * r2))
 
 
 def _series_fixed(g, e):
-    """The series as the first version of he.py summed it: a `fori_loop` over all 64 terms for every pair (also
-    where ĝ > 19, there with g = 0), the stop rule as a mask, tangents by AD through the loop."""
+    """The series as the first version of he.py summed it: a `fori_loop` over all 64 terms for every pair, the
+    stop rule as a mask, tangents by AD through the loop."""
 
     def body(k, carry):
         prod, total, prev, alive = carry
@@ -612,54 +651,161 @@ def _series_fixed(g, e):
     return jax.lax.fori_loop(0, 64, body, init)[1]
 
 
-def _value_and_jvp3(series=None):
-    """jit(params per pair -> (f_dd, d f_dd/d(sigma, tau, eta))) with he._series optionally replaced (at trace
-    time; fresh functions, so nothing cached is reused)."""
+def old_he_dd(sigma0, tau, eta, wi, wo):
+    """The previous implementation of he.he_dd on flat batches (n, 3), params scalars or (n,)."""
+    up = (wi[:, 2] > 0.0) & (wo[:, 2] > 0.0)
+    zhat = jnp.array([0.0, 0.0, 1.0])
+    wi, wo = jnp.where(up[:, None], wi, zhat), jnp.where(up[:, None], wo, zhat)
+    wi, wo = (w.at[:, 2].set(jnp.maximum(w[:, 2], _COS_FLOOR)) for w in (wi, wo))
+    ci, co = wi[:, 2], wo[:, 2]
+    v = wi + wo
+    v2 = jnp.sum(v * v, axis=-1)
+    sigma = _old_sigma(sigma0, tau, ci, co)
+    gfac = (v2 / v[:, 2]) ** 2
+    f = _old_fresnel(eta, 0.5 * jnp.sqrt(v2)) * _old_s1(sigma0, tau, ci) * _old_s1(sigma0, tau, co) * gfac
+    f = f / (jnp.pi * ci * co)
+    lam = jnp.asarray(LAM)[:, None]
+    k_tau = (jnp.pi * tau / lam) ** 2
+    g = (2.0 * jnp.pi * sigma * v[:, 2] / lam) ** 2
+    e = k_tau * (v[:, 0] ** 2 + v[:, 1] ** 2)
+    g, e = jnp.broadcast_arrays(g, e)
+    ghat = jnp.min(g, axis=0)
+    rough = ghat > 18.0
+    w = jnp.clip(ghat - 18.0, 0.0, 1.0)
+    g_r = jnp.where(rough, g, 1.0)
+    r = jnp.where(rough, jnp.exp(-e / g_r) / g_r, 0.0)
+    smooth = ghat <= 19.0
+    t = _series_fixed(jnp.where(smooth, g, 0.0), jnp.where(smooth, e, 0.0))
+    d = 0.25 * k_tau * ((1.0 - w) * t + w * r)
+    return jnp.where(up[:, None], f[:, None] * d.T, 0.0)
+
+
+def _jvp3_of(fn):
+    """jit(params per pair (or scalars), wi, wo -> (f, (∂f/∂σ0, ∂f/∂τ, ∂f/∂η) stacked)), forward mode."""
 
     def run(s, t, e, wi, wo):
-        f = lambda s, t, e: he.he_dd(s, t, e, wi, wo)
+        f = lambda s, t, e: fn(s, t, e, wi, wo)
         one, zero = jnp.ones_like(s), jnp.zeros_like(s)
         basis = [(one, zero, zero), (zero, one, zero), (zero, zero, one)]
         return f(s, t, e), jnp.stack([jax.jvp(f, (s, t, e), b)[1] for b in basis])
 
-    def traced(*args):
-        if series is None:
-            return run(*args)
-        saved = he._series
-        he._series = series
-        try:
-            return jax.jit(run)(*args)
-        finally:
-            he._series = saved
-
-    return traced if series is not None else jax.jit(run)
+    return jax.jit(run)
 
 
-def test_adaptive_series_matches_previous_implementation():
-    """The optimised lobe (series only for the pairs that need it, chunks that stop at BBM's rule, custom JVP)
-    equals the previous implementation (every pair through all 64 terms, AD tangents) to 1e-12 in value and to
-    1e-11 of the tangent scale, over all parameter sets, in one batch of per-pair params (> BLOCK pairs, so
-    also through the blocked path)."""
+def _prepared(s, t, e, wi, wo):
+    return he.lobe_prepared({"sigma": s, "tau": t, "eta": e}, he.prepare(wi, wo))
+
+
+# Parameter points across the bounds (σ0 ∈ [0.001, 20], τ ∈ [0.5, 300], η ∈ [1, 30]): the corners, the
+# published extremes and every regime
+BOUND_POINTS = np.array(
+    [(s, t, e) for s in (0.001, 20.0) for t in (0.5, 300.0) for e in (1.0001, 30.0)]
+    + list(PARAM_SETS.values())
+    + [(0.2207, 28.0, 1.0), (1.0, 10.0, 1.5), (0.05, 28.0, 1.5), (0.12, 103.0, 2.5), (0.3, 1.0, 4.0)]
+)
+
+
+def _compare_to_old(x, wi, wo, series_min=5000):
+    """New (prepared) vs old lobe and tangents on per-pair params x (n, 3): value to 1e-10 relative except that
+    the new one may be 0 where the old one is below he.TRUNC; tangents to 1e-10 of their scale, which is
+    max(|∂f/∂p|, |f|/p), except where the value is below TRUNC (there both are below the tangent bound)."""
+    args = (*(jnp.asarray(c) for c in x.T), jnp.asarray(wi), jnp.asarray(wo))
+    f_new, j_new = (np.asarray(a) for a in _jvp3_of(_prepared)(*args))
+    f_old, j_old = (np.asarray(a) for a in _jvp3_of(old_he_dd)(*args))
+    ghat = regime(x[:, 0], x[:, 1], wi, wo)
+    assert np.sum(ghat <= 18.0) > series_min and np.sum(ghat > 19.0) > series_min
+    assert np.sum((ghat > 18) & (ghat <= 19)) > 10
+    # values below TRUNC may be 0, and in the blend zone the series part may be (the rough part remains)
+    truncated = np.abs(f_new - f_old) > 1e-10 * np.abs(f_old) + 1e-200
+    assert np.all(np.abs(f_new - f_old)[truncated] < he.TRUNC)
+    _assert_close(f_new, f_old, rtol=1e-10, atol=he.TRUNC)
+    assert np.all(np.isfinite(j_new))
+    scale = np.maximum(np.abs(j_old), np.abs(f_old)[None] / x.T[:, :, None])
+    live = np.abs(f_old)[None] >= he.TRUNC
+    err = np.where(live, np.abs(j_new - j_old) / np.where(scale > 0, scale, 1.0), 0.0)
+    assert err.max() < 1e-10, err.max(axis=(1, 2))
+    tiny = ~np.broadcast_to(live, j_old.shape)
+    assert np.all(np.abs(j_new - j_old)[tiny] <= 1e-20), np.abs(j_new - j_old)[tiny].max()
+    return truncated.mean()
+
+
+def test_prepared_matches_previous_implementation_random():
+    """Random and near-mirror pairs plus the special pairs, every point of BOUND_POINTS, one batch of per-pair
+    params (> BLOCK pairs, so through the blocked path too)."""
     rng = np.random.default_rng(2024)
-    wi, wo = sample_pairs(rng, 900, 900)
+    wi, wo = sample_pairs(rng, 500, 500)
     swi, swo = special_pairs()
     wi, wo = np.concatenate([swi, wi]), np.concatenate([swo, wo])
-    sets = np.array(list(PARAM_SETS.values()) + [(0.2207, 28.0, 1.0), (1.0, 10.0, 1.5), (0.05, 28.0, 1.5)])
     n = len(wi)
-    x = np.repeat(sets, n, axis=0)
-    wi_all, wo_all = np.tile(wi, (len(sets), 1)), np.tile(wo, (len(sets), 1))
+    x = np.repeat(BOUND_POINTS, n, axis=0)
+    wi_all, wo_all = np.tile(wi, (len(BOUND_POINTS), 1)), np.tile(wo, (len(BOUND_POINTS), 1))
     assert len(x) > he.BLOCK
-    args = (*(jnp.asarray(c) for c in x.T), jnp.asarray(wi_all), jnp.asarray(wo_all))
-    f_new, j_new = (np.asarray(a) for a in _value_and_jvp3()(*args))
-    f_old, j_old = (np.asarray(a) for a in _value_and_jvp3(lambda g, e, live: _series_fixed(g, e))(*args))
-    ghat = regime(x[:, 0], x[:, 1], wi_all, wo_all)
-    assert np.sum(ghat <= 18.0) > 5000 and np.sum(ghat > 19.0) > 5000 and np.sum((ghat > 18) & (ghat <= 19)) > 20
-    _assert_close(f_new, f_old, rtol=1e-12, atol=1e-200)
-    assert np.all(np.isfinite(j_new))
-    scale = np.maximum(np.abs(j_old), np.abs(f_old)[None] / x.T[:, :, None])  # |df/dp| or |f|/p
-    live = np.abs(f_old)[None] > 1e-200
-    err = np.where(live, np.abs(j_new - j_old) / np.where(scale > 0, scale, 1.0), 0.0)
-    assert err.max() < 1e-11, err.max(axis=(1, 2))
+    _compare_to_old(x, wi_all, wo_all)
+
+
+def test_prepared_matches_previous_implementation_standard_set():
+    """The standard measurement set's bins (every 61st, ~15k, in MERL order) at every point of BOUND_POINTS, with
+    scalar params, as the fitter evaluates the lobe (one prepared geometry, jacfwd over the shape params)."""
+    from brdffit.measure import measurement_set
+
+    mset = measurement_set(1)
+    wi, wo = np.asarray(mset.wi)[::61], np.asarray(mset.wo)[::61]
+    geom = he.prepare(jnp.asarray(wi), jnp.asarray(wo))
+
+    @jax.jit
+    def new(p, geom):
+        fn = lambda q: he.lobe_prepared({"sigma": q[0], "tau": q[1], "eta": q[2]}, geom)
+        return fn(p), jax.jacfwd(fn)(p)
+
+    @jax.jit
+    def old(p):
+        fn = lambda q: old_he_dd(q[0], q[1], q[2], jnp.asarray(wi), jnp.asarray(wo))
+        return fn(p), jax.jacfwd(fn)(p)
+
+    n_trunc = 0
+    for p in BOUND_POINTS:
+        p = jnp.asarray(p)
+        (f_new, j_new), (f_old, j_old) = new(p, geom), old(p)
+        f_new, j_new, f_old, j_old = (np.asarray(a) for a in (f_new, j_new, f_old, j_old))
+        truncated = np.abs(f_new - f_old) > 1e-10 * np.abs(f_old) + 1e-200
+        n_trunc += truncated.sum()
+        _assert_close(f_new, f_old, rtol=1e-10, atol=he.TRUNC)
+        scale = np.maximum(np.abs(j_old), np.abs(f_old)[..., None] / np.asarray(p))
+        live = (np.abs(f_old) >= he.TRUNC)[..., None]
+        err = np.where(live, np.abs(j_new - j_old) / np.where(scale > 0, scale, 1.0), 0.0)
+        assert err.max() < 1e-10, (p, err.max())
+        assert np.all(np.abs(j_new - j_old)[~np.broadcast_to(live, j_old.shape)] <= 1e-20)
+    assert n_trunc > 0  # the truncation does act on these sets
+
+
+def test_truncation_bound_holds():
+    """exp(he._series_bound) bounds the series part of the lobe (the previous implementation's value) in every
+    pair and channel where the series is used, so truncating below TRUNC errs by less than TRUNC."""
+    rng = np.random.default_rng(3)
+    wi, wo = sample_pairs(rng, 300, 300)
+    cases = [(0.01, 28.0, 1.26, True), (0.05, 4.0, 1.5, False), (0.15, 300.0, 30.0, True), (0.2, 0.5, 2.0, False)]
+    for sigma0, tau, eta, prunes in cases:
+        ghat = regime(sigma0, tau, wi, wo)
+        pure = ghat <= 18.0
+        f_old = np.asarray(old_he_dd(sigma0, tau, eta, jnp.asarray(wi), jnp.asarray(wo)))
+        geom = he.prepare(jnp.asarray(wi), jnp.asarray(wo))
+        flat = jax.tree_util.tree_map(lambda a: a.reshape(-1)[: len(wi)], geom)
+        e = (np.pi * tau / np.asarray(LAM)[:, None]) ** 2 * np.asarray(flat.vxy2)
+        bound = np.exp(np.asarray(he._series_bound(flat, tau, jnp.asarray(e)))).T  # (n, 3)
+        assert np.all(f_old[pure] <= bound[pure] * (1 + 1e-12)), (sigma0, tau)
+        assert np.any(bound[pure] < he.TRUNC) == prunes  # it prunes the narrow lobes (large τ)
+
+
+def test_prepared_geometry_is_a_constant():
+    """lobe_prepared differentiates in the shape params only; a tangent on the geometry raises."""
+    wi, wo = special_pairs()
+    geom = he.prepare(jnp.asarray(wi), jnp.asarray(wo))
+    shape = {"sigma": 0.5, "tau": 10.0, "eta": 1.5}
+    with pytest.raises(NotImplementedError):
+        jax.jvp(lambda g: he.lobe_prepared(shape, g), (geom,), (jax.tree_util.tree_map(jnp.ones_like, geom),))
+    np.testing.assert_array_equal(
+        np.asarray(he.lobe_prepared(shape, geom)), np.asarray(he.lobe(shape, jnp.asarray(wi), jnp.asarray(wo)))
+    )
 
 
 def test_jvp_under_vmap_and_reverse_mode():

@@ -38,29 +38,47 @@ Deviations from the paper (all as in BBM / the published fits, except the G item
   reduces to everywhere else, so values differ from BBM only at those degenerate points (≥ 4× more
   backscatter than BBM inside the cone, finite instead of NaN at normal incidence).
 
-Numerics: float64; batched over (..., 3) directions, no Python loops over samples. Batches above `BLOCK`
-pairs run in `lax.map` blocks. In each block the series is summed only for the pairs that use it (ĝ ≤ 19,
-above the horizon, not every term underflowing): they are packed, in order, into chunks of `CHUNK` pairs,
-and each chunk runs a `lax.while_loop` over m that exits once every pair in it has met BBM's stop rule (at
-most 64 terms). The terms are formed with the same operations as in a fixed 64-term loop, so the values are
-those of that loop; pairs in the rough regime (ĝ > 19: most pairs of most fits) do no series work at all.
-Forward mode through the series is a custom JVP, dT = (Σ_m (m/g) t_m − T) dg − Σ_m (t_m/m) dE, summed in
-the same loop; it is linear in the tangents, so reverse mode works too. Forward- and reverse-mode derivatives
-with respect to sigma, tau, eta are finite everywhere above the horizon: every branch that would be inf/NaN
-where it is not selected (cot θ = ∞ at θ = 0, erfc of large arguments, g^m/m! overflow when ĝ > 19, 1/g
-when ĝ ≤ 18, √ln f0 at f0 ≤ 1) is fed safe inputs ("double where"). Cosines are floored at 1e−100 inside
-the formulas (f_dd is continuous as z → 0⁺, so only directions with 0 < z < 1e−100 see the floor); f_dd is
-exactly 0 when z(wi) ≤ 0 or z(wo) ≤ 0.
-XLA on CPU flushes subnormals to zero; this changes the adaptive stop (hence values) only where every
-channel's series terms are subnormal, i.e. for lobe values below about 1e−250.
+Numerics: float64 throughout; batched, no Python loops over samples.
+
+* Prepared geometry. `prepare(wi, wo)` computes once per set of directions every per-pair term that does not
+  depend on (σ0, τ, η) — cotθi, cotθo, c = wi·h, G, 1/(π cosθi cosθo), ln of their product, v_z², v_xy² — as a
+  `Geometry` pytree, padded to whole blocks of `BLOCK` pairs; `lobe_prepared(shape, geom)` evaluates the lobe
+  from it (`lax.map` over the blocks, so every block works on cache-resident arrays). `he_dd` and the model's
+  lobe are `lobe_prepared` on `prepare(wi, wo)`.
+* Factorisation. σ0 and τ enter S1 and K (Eqs. 24–25, 82), hence x and the effective σ, only through
+  r = τ/(2σ0): a = r cotθ. In the rough regime N_c R_c = y/(4 v_z²) e^{−y v_xy²/v_z²}, y = τ²/(4σ²), is the
+  same in every channel and is formed once.
+* Series (ĝ ≤ 19). Summed only for the pairs that use it (above the horizon, some term not underflowing, and
+  not truncated, below): they are packed, in order, into chunks of `CHUNK` pairs, and each chunk runs a
+  `lax.while_loop` over m that exits once every pair in it has met BBM's stop rule (at most 64 terms); the
+  terms are formed with the same operations as a fixed 64-term loop. A block without such pairs (the rough
+  regime of most fits) does no series work.
+* Truncation, with a stated bound. With F ≤ 1, S ≤ 1 and e^{−E/m} ≤ e^{−E/64} (m ≤ 64), the series part of
+  f_dd,c is at most G/(π cosθi cosθo) · N_c · e^{−E_c/64}; where that bound is below `TRUNC` (1e−30 1/sr per
+  unit ks) in every channel the series is not summed, so such values are 0 (or, in the blend zone, only the
+  rough part), an absolute error below TRUNC. Elsewhere values equal the untruncated ones to rounding.
+* Derivatives. `lobe_prepared` has a custom forward-mode rule with hand-written partials ∂f/∂σ0, ∂f/∂τ,
+  ∂f/∂η (through r for S and x: dS1/da, dK/da = −2e^{−a²}/√π, the 4 Newton steps differentiated step by step;
+  dT = (U − T) dg − V dE for the series, U = Σ (m/g) t_m, V = Σ t_m/m summed in the same loop); they are
+  formed once per evaluation whatever the number of tangents (the fitter's jacfwd of 3), and the tangent is
+  linear in them, so reverse mode works too. They are finite everywhere above the horizon: every branch that
+  would be inf/NaN where it is not selected (cot θ = ∞ at θ = 0, erfc of large arguments, g^m/m! overflow when
+  ĝ > 19, 1/g when ĝ ≤ 18, √ln f0 at f0 ≤ 1) is fed safe inputs ("double where").
+* Cosines are floored at 1e−100 inside the formulas (f_dd is continuous as z → 0⁺, so only directions with
+  0 < z < 1e−100 see the floor); f_dd is exactly 0 when z(wi) ≤ 0 or z(wo) ≤ 0. XLA on CPU flushes subnormals
+  to zero; this changes the adaptive stop (hence values) only where every channel's series terms are
+  subnormal, i.e. for lobe values below about 1e−250.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import math
 
 import jax
 import jax.numpy as jnp
+from jax.custom_derivatives import SymbolicZero
 from jax.scipy.special import erfc
 
 from brdffit.models.base import REGISTRY, Param, linear_model, register
@@ -86,71 +104,6 @@ _SQRT_8PI = math.sqrt(8.0 * math.pi)
 
 def _lam():
     return jnp.asarray(WAVELENGTHS, dtype=jnp.float64)
-
-
-def _arg_a(sigma0, tau, cos_t):
-    """a = τ cotθ/(2σ0) where it is below _A_MAX (mask `ok`), else _A_MAX; also returns tanθ (safe)."""
-    sin_t = jnp.sqrt(jnp.maximum(0.0, 1.0 - cos_t * cos_t))
-    ok = 2.0 * sigma0 * sin_t * _A_MAX > tau * cos_t  # a < _A_MAX (false at θ = 0, where cot θ = +inf)
-    den = jnp.where(ok, 2.0 * sigma0 * sin_t, 1.0)
-    a = jnp.where(ok, tau * cos_t / den, _A_MAX)
-    tan_t = jnp.where(ok, sin_t, 0.0) / cos_t
-    return a, ok, tan_t
-
-
-def shadowing1(sigma0, tau, cos_t):
-    """Single-direction shadowing S1(θ) of He'91 Eqs. 24–25 with the e^{−a²} erratum (`he_eq25::Errata`).
-
-    a = τ cotθ/(2σ0), Λ(a) = e^{−a²}/(2√π a) − ½erfc(a), S1 = (1 − ½erfc(a))/(1 + Λ(a)); S1 = 1 for σ0 < ε
-    and at θ = 0 (a = +∞). Evaluated as q/(q + e^{−a²}), q = 2√π a (1 − ½erfc a), which is the same
-    quotient without the 1/a (finite and → 0 at grazing). Broadcasts over sigma0, tau, cos_t.
-    """
-    sigma0 = jnp.asarray(sigma0, dtype=jnp.float64)
-    a, ok, _ = _arg_a(sigma0, tau, cos_t)
-    q = 2.0 * _SQRT_PI * a * (1.0 - 0.5 * erfc(a))
-    s1 = q / (q + jnp.exp(-a * a))
-    return jnp.where(ok & (sigma0 >= EPS), s1, 1.0)
-
-
-def shadowing(sigma0, tau, cos_i, cos_o):
-    """S = S1(θi) S1(θo) (He'91 Eq. 24), with σ0 (not the effective σ)."""
-    return shadowing1(sigma0, tau, cos_i) * shadowing1(sigma0, tau, cos_o)
-
-
-def _k_term(sigma0, tau, cos_t):
-    """K(θ) = tanθ erfc(τ/(2σ0 tanθ)) (Eqs. 82–83), 0 where tanθ ≤ ε (there erfc(a) = 0 anyway)."""
-    a, ok, tan_t = _arg_a(sigma0, tau, cos_t)
-    return jnp.where(ok, tan_t * erfc(a), 0.0)
-
-
-def effective_sigma(sigma0, tau, cos_i, cos_o):
-    """Effective rms roughness σ of He'91 Eqs. 80–83 (µm).
-
-    f0 = (K(θi) + K(θo))/√(8π); x solves x e^{x²/2} = f0 by exactly 4 Newton steps
-    x ← x − (x e^{x²/2} − f0)/((1 + x²) e^{x²/2}) (written as x − (x − f0 e^{−x²/2})/(1 + x²), which cannot
-    overflow; the derivative (1 + x²) e^{x²/2} ≥ 1 > ε, so no step is ever skipped) from x0 = f0 if f0 ≤ 1
-    else √(2 ln f0); σ = σ0/√(1 + x²), and σ = 0 for σ0 ≤ ε.
-    """
-    sigma0 = jnp.asarray(sigma0, dtype=jnp.float64)
-    f0 = (_k_term(sigma0, tau, cos_i) + _k_term(sigma0, tau, cos_o)) / _SQRT_8PI
-    big = f0 > 1.0
-    x = jnp.where(big, jnp.sqrt(2.0 * jnp.log(jnp.where(big, f0, 2.0))), f0)
-    # 4 fixed steps, vectorised over samples. As a loop (the same arithmetic as unrolled), so that XLA keeps one
-    # kernel per step for the forward-mode derivative as well: unrolled, it splits that into ~50 memory-bound
-    # kernels (3x slower JVP of the whole lobe).
-    x = jax.lax.fori_loop(0, NEWTON_STEPS, lambda _, x: x - (x - f0 * jnp.exp(-0.5 * x * x)) / (1.0 + x * x), x)
-    return jnp.where(sigma0 > EPS, sigma0 / jnp.sqrt(1.0 + x * x), 0.0)
-
-
-def geometric_factor(wi, wo):
-    """G of He'91 Eq. 76 in closed form: (|v|²/v_z)² = 2(1 + wi·wo)/cos²θh, v = wi + wo.
-
-    BBM's frame-based form is NaN at θ = 0 and is replaced by 1 in the retro cone; this is the exact value
-    there too (4/cos²θ at wi = wo). Requires v_z > 0.
-    """
-    v = wi + wo
-    v2 = jnp.sum(v * v, axis=-1)
-    return (v2 / v[..., 2]) ** 2
 
 
 def fresnel_cook(eta, c):
@@ -258,88 +211,255 @@ def _series_sums(g, e, live, tangent):
     return tuple(unpack(o) for o in outs)
 
 
-@jax.custom_jvp
-def _series(g, e, live):
-    """T_c = Σ_m e^{−g − E/m} g^m/(m!·m) with BBM's adaptive stop, for g, e (3, n) (channels first); 0 where
-    `live` (n,) is false (callers pass live = False exactly where every term is 0 or the series is not used).
+# ----------------------------------------------------------------------------------------------------------
+# Prepared geometry: every per-pair term that does not depend on (σ0, τ, η)
 
-    Forward mode through a custom rule: dT = (U − T) dg − V dE with U, V summed in the same loop (see
-    `_series_chunk`), which is cheap, and linear in the tangents (so reverse mode works too).
-    """
-    return _series_sums(g, e, live, tangent=False)[0]
-
-
-@_series.defjvp
-def _series_jvp(primals, tangents):
-    g, e, live = primals
-    dg, de, _ = tangents
-    t, u, v = _series_sums(g, e, live, tangent=True)
-    return t, (u - t) * dg - v * de
+#: cotθ at θ = 0 (cot = +∞): a = τ cotθ/(2σ0) ≥ _A_MAX there for every τ/(2σ0) ≥ 3e-29.
+_COT_INF = 1e30
+#: Absolute truncation bound of the series, per unit ks (1/sr): a pair's series is not summed where
+#: G/(π cosθi cosθo) · N_c · e^{−E_c/64} < TRUNC in every channel (a bound on its F S G D_c/(π cosθi cosθo),
+#: see `_series_bound`); its value is then 0 instead of a number below TRUNC. None: never truncate.
+TRUNC = 1e-30
 
 
-def _distribution_flat(sigma, tau, vxy2, vz, used=True):
-    """D_c, channels first (3, n), for flat (n,) vxy2, vz and σ (effective), τ scalars or (n,).
-
-    `used` (n,) False marks pairs whose value is discarded by the caller (below the horizon, padding): their
-    series is not summed (D is then not the series value there).
-    """
-    lam = _lam()[:, None]
-    k_tau = (jnp.pi * jnp.asarray(tau, dtype=jnp.float64) / lam) ** 2  # (πτ/λ)²
-    g = (2.0 * jnp.pi * jnp.asarray(sigma, dtype=jnp.float64) * vz / lam) ** 2  # Eq. 79
-    e = k_tau * vxy2
-    g, e = jnp.broadcast_arrays(g, e)
-    n = 0.25 * k_tau
-    ghat = jnp.minimum(jnp.minimum(g[0], g[1]), g[2])
-    rough = ghat > ROUGH_THRESHOLD
-    w = jnp.clip(ghat - ROUGH_THRESHOLD, 0.0, 1.0)
-    g_r = jnp.where(rough, g, 1.0)
-    r = jnp.where(rough, jnp.exp(-e / g_r) / g_r, 0.0)
-    smooth = ghat <= ROUGH_THRESHOLD + 1.0
-    # the series only where it is used and some term can be non-zero (g = 0 or an underflowing exponent in
-    # every channel give T = 0 exactly, as the full loop does)
-    live = used & smooth & (ghat > 0.0) & jnp.any(-g - e * (1.0 / TAYLOR_TERMS) >= _EXP_DEAD, axis=0)
-    t = _series(jnp.where(smooth, g, 0.0), jnp.where(smooth, e, 0.0), live)
-    return n * ((1.0 - w) * t + w * r)
+#: Pairs per block: `lobe_prepared` evaluates the geometry in blocks of this many pairs (`lax.map`), so that
+#: the closed-form factors, the packing of the series pairs and the term loop work on cache-resident arrays
+#: (whole-set arrays measured 2-3x slower on the 2-core CPU). Read by `prepare` (at trace time).
+BLOCK = 16384
 
 
-def distribution(sigma, tau, wi, wo):
-    """D_c of He'91 Eqs. 78–79 (Westin's exponent), per channel, shape (..., 3); σ is the effective σ.
+@functools.partial(
+    jax.tree_util.register_dataclass,
+    data_fields=["cot_i", "cot_o", "c", "gfac", "inv_cc", "log_geo", "vz2", "vxy2"],
+    meta_fields=["size"],
+)
+@dataclasses.dataclass(frozen=True)
+class Geometry:
+    """The parameter-free per-pair terms of the He lobe for fixed directions (`prepare`), a pytree.
 
-    Series for ĝ ≤ 19, rough approximation for ĝ > 18, blended linearly in ĝ over [18, 19]; see the module
-    docstring. D = 0 when σ = 0. Requires v_z = cosθi + cosθo > 0.
-    """
-    v = jnp.asarray(wi, dtype=jnp.float64) + jnp.asarray(wo, dtype=jnp.float64)
-    shape = jnp.broadcast_shapes(v.shape[:-1], jnp.shape(sigma), jnp.shape(tau))
-    size = math.prod(shape)
-    flat = lambda x: jnp.broadcast_to(x, shape).reshape(size)
-    vxy2 = flat(v[..., 0] ** 2 + v[..., 1] ** 2)
-    vz = flat(v[..., 2])
-    sigma, tau = (x if jnp.ndim(x) == 0 else flat(x) for x in (sigma, tau))
-    return _distribution_flat(sigma, tau, vxy2, vz).T.reshape(shape + (3,))
+    Arrays (n_blocks, block) (the flat pairs padded to whole blocks); `size` is the number of real pairs.
+    Padding pairs and pairs below the horizon have inv_cc = 0 (and safe values elsewhere), so their lobe is
+    exactly 0 and their series is never summed. G and 1/(π cosθi cosθo) are kept apart: their product
+    overflows at grazing (cosθ → 1e−100), where S → 0 compensates; they are multiplied after S, as in Eq. 71."""
+
+    cot_i: jax.Array  # cotθi = cosθ/sinθ (cosθ floored at 1e-100; _COT_INF at θ = 0)
+    cot_o: jax.Array  # cotθo
+    c: jax.Array  # wi·h = |v|/2 (Fresnel's cosine)
+    gfac: jax.Array  # G = |v|⁴/v_z² (Eq. 76, closed form)
+    inv_cc: jax.Array  # 1/(π cosθi cosθo) (Eq. 71); 0 below the horizon
+    log_geo: jax.Array  # ln(G/(π cosθi cosθo)) (−inf below the horizon), for the truncation bound
+    vz2: jax.Array  # v_z² = (cosθi + cosθo)²
+    vxy2: jax.Array  # v_x² + v_y²
+    size: int
 
 
-def _he_dd(sigma0, tau, eta, wi, wo):
-    """he_dd on flat batches: wi, wo (n, 3), params scalars or (n,)."""
+def _cot(cos_t):
+    sin_t = jnp.sqrt(jnp.maximum(0.0, 1.0 - cos_t * cos_t))
+    return jnp.where(sin_t > 0.0, cos_t / jnp.where(sin_t > 0.0, sin_t, 1.0), _COT_INF)
+
+
+def _pad_blocks(x, fill, block):
+    """(n,) -> (n_blocks, block), padded with `fill`."""
+    n = x.shape[0]
+    n_blocks = max(1, -(-n // block))
+    x = jnp.concatenate([x, jnp.full((n_blocks * block - n,), fill, x.dtype)])
+    return x.reshape(n_blocks, block)
+
+
+def prepare(wi, wo) -> Geometry:
+    """The `Geometry` of direction pairs wi, wo (n, 3) (flat batches; float64): compute it once per
+    measurement set, then evaluate the lobe at any params with `lobe_prepared`."""
+    wi = jnp.asarray(wi, dtype=jnp.float64).reshape(-1, 3)
+    wo = jnp.asarray(wo, dtype=jnp.float64).reshape(-1, 3)
+    n = wi.shape[0]
     up = (wi[..., 2] > 0.0) & (wo[..., 2] > 0.0)
     zhat = jnp.array([0.0, 0.0, 1.0])
-    # safe directions below the horizon (result replaced by 0 there); cosθ floored (see module docstring)
+    # safe directions below the horizon (inv_cc = 0 there); cosθ floored (see the module docstring)
     wi = jnp.where(up[..., None], wi, zhat)
     wo = jnp.where(up[..., None], wo, zhat)
-    wi = wi.at[..., 2].set(jnp.maximum(wi[..., 2], _COS_FLOOR))
-    wo = wo.at[..., 2].set(jnp.maximum(wo[..., 2], _COS_FLOOR))
-    ci, co = wi[..., 2], wo[..., 2]
+    ci, co = jnp.maximum(wi[..., 2], _COS_FLOOR), jnp.maximum(wo[..., 2], _COS_FLOOR)
+    wi, wo = wi.at[..., 2].set(ci), wo.at[..., 2].set(co)
     v = wi + wo
-    c = 0.5 * jnp.sqrt(jnp.sum(v * v, axis=-1))  # wi·h = √((1 + wi·wo)/2)
-    sigma = effective_sigma(sigma0, tau, ci, co)
-    f = fresnel_cook(eta, c) * shadowing(sigma0, tau, ci, co) * geometric_factor(wi, wo) / (jnp.pi * ci * co)
-    d = _distribution_flat(sigma, tau, v[..., 0] ** 2 + v[..., 1] ** 2, v[..., 2], used=up)
-    return jnp.where(up[:, None], f[:, None] * d.T, 0.0)
+    v2 = jnp.sum(v * v, axis=-1)
+    vz2 = v[..., 2] ** 2
+    gfac = (v2 / v[..., 2]) ** 2
+    inv_cc = jnp.where(up, 1.0 / (jnp.pi * ci * co), 0.0)
+    log_geo = jnp.where(up, jnp.log(gfac) - jnp.log(jnp.where(up, jnp.pi * ci * co, 1.0)), -jnp.inf)
+    block = n if BLOCK is None else min(BLOCK, max(n, 1))
+    fields = [(_cot(ci), 1.0), (_cot(co), 1.0), (0.5 * jnp.sqrt(v2), 1.0), (gfac, 1.0), (inv_cc, 0.0)]
+    fields += [(log_geo, -jnp.inf), (vz2, 4.0), (v[..., 0] ** 2 + v[..., 1] ** 2, 0.0)]
+    return Geometry(*(_pad_blocks(x, fill, block) for x, fill in fields), size=n)
 
 
-#: Batches larger than this are evaluated in blocks of this many pairs (`lax.map`), so that everything
-#: (the closed-form factors, packing the series pairs, the term loop) works on cache-resident arrays.
-#: None disables blocking (read at trace time).
-BLOCK = 16384
+# ----------------------------------------------------------------------------------------------------------
+# The lobe from prepared geometry, with its partial derivatives
+
+
+def _s1_k(r, cot, derivs):
+    """S1 (Eq. 25, erratum) and K (Eq. 82) of one direction at a = r cotθ, r = τ/(2σ0); with `derivs` also
+    dS1/dr and dK/dr. S1 = q/(q + e^{−a²}), q = 2√π a (1 − ½erfc a); K = erfc(a)/cotθ; a ≥ _A_MAX: S1 = 1, K = 0."""
+    a = r * cot
+    ok = a < _A_MAX
+    a = jnp.where(ok, a, _A_MAX)
+    ec = erfc(a)
+    ex = jnp.exp(-a * a)
+    q = 2.0 * _SQRT_PI * a * (1.0 - 0.5 * ec)
+    den = q + ex
+    s1 = jnp.where(ok, q / den, 1.0)
+    k = jnp.where(ok, ec / cot, 0.0)
+    if not derivs:
+        return s1, k, None, None
+    dq = 2.0 * _SQRT_PI * (1.0 - 0.5 * ec) + 2.0 * a * ex  # dq/da (d erfc/da = −2e^{−a²}/√π)
+    ds1 = jnp.where(ok, cot * ex * (dq + 2.0 * a * q) / (den * den), 0.0)  # dS1/da = e^{−a²}(q' + 2aq)/(q + e^{−a²})²
+    dk = jnp.where(ok, (-2.0 / _SQRT_PI) * ex, 0.0)  # tanθ · d erfc(a)/dr, tanθ cotθ = 1
+    return s1, k, ds1, dk
+
+
+def _newton(f0, df0):
+    """x with x e^{x²/2} = f0 by exactly 4 Newton steps from x0 = f0 (f0 ≤ 1) or √(2 ln f0) (Eq. 81, written
+    as x − (x − f0 e^{−x²/2})/(1 + x²)); with a tangent df0 also dx (forward mode, by hand; else None)."""
+    big = f0 > 1.0
+    x = jnp.where(big, jnp.sqrt(2.0 * jnp.log(jnp.where(big, f0, 2.0))), f0)
+    dx = None if df0 is None else jnp.where(big, df0 / (jnp.where(big, f0, 1.0) * jnp.where(big, x, 1.0)), df0)
+    for _ in range(NEWTON_STEPS):
+        w = jnp.exp(-0.5 * x * x)
+        den = 1.0 + x * x
+        num = x - f0 * w
+        if dx is not None:
+            dnum = dx * (1.0 + f0 * x * w) - w * df0
+            dx = dx - (dnum * den - num * 2.0 * x * dx) / (den * den)
+        x = x - num / den
+    return x, dx
+
+
+def _series_bound(geom, tau, e):
+    """ln of an upper bound on F S G D_c/(π cosθi cosθo) from the series, per channel (3, n): with F, S ≤ 1 and
+    e^{−E/m} ≤ e^{−E/64} for m ≤ 64, T = Σ_{m≤M} e^{−g−E/m} g^m/(m!·m) ≤ e^{−E/64} P(1 ≤ Poisson(g) ≤ 64)
+    ≤ e^{−E/64}, and D = N T. The tangents obey like bounds (0 ≤ V ≤ T, 0 ≤ U ≤ e^{−E/64})."""
+    ln_n = jnp.log(0.25 * (jnp.pi / _lam()[:, None]) ** 2 * (tau * tau))  # ln N_c, (3, 1) or (3, n)
+    return geom.log_geo + ln_n - e * (1.0 / TAYLOR_TERMS)
+
+
+def _lobe_terms(sigma0, tau, eta, geom: Geometry, derivs: bool):
+    """f_dd (n, 3) from prepared geometry and, with `derivs`, its partials (∂/∂σ0, ∂/∂τ, ∂/∂η), each (n, 3).
+
+    σ0 and τ enter S1, K (hence x and the effective σ = σ0/√(1 + x²)) only through r = τ/(2σ0), so those
+    derivatives are taken with respect to r once; D depends on σ and τ (Eqs. 78–79)."""
+    lam = _lam()[:, None]
+    sigma0 = jnp.asarray(sigma0, jnp.float64)
+    tau = jnp.asarray(tau, jnp.float64)
+    rough0 = sigma0 < EPS
+    r = tau / (2.0 * jnp.where(rough0, 1.0, sigma0))
+    s1i, ki, dsi, dki = _s1_k(r, geom.cot_i, derivs)
+    s1o, ko, dso, dko = _s1_k(r, geom.cot_o, derivs)
+    s = jnp.where(rough0, 1.0, s1i * s1o)
+    f0 = (ki + ko) / _SQRT_8PI
+    x, dx = _newton(f0, (dki + dko) / _SQRT_8PI if derivs else None)
+    h = 1.0 / jnp.sqrt(1.0 + x * x)
+    alive = sigma0 > EPS
+    sigma = jnp.where(alive, sigma0 * h, 0.0)
+    # D (Eqs. 78–79), channels first
+    k_g = (2.0 * jnp.pi / lam) ** 2
+    k_e = (jnp.pi / lam) ** 2
+    g = k_g * (sigma * sigma * geom.vz2)
+    e = k_e * (tau * tau * geom.vxy2)
+    n_c = 0.25 * k_e * tau * tau
+    ghat = g[0]  # = min_c g_c (λ_R is the longest)
+    rough = ghat > ROUGH_THRESHOLD
+    w = jnp.clip(ghat - ROUGH_THRESHOLD, 0.0, 1.0)
+    # rough limit N_c e^{−E_c/g_c}/g_c = y/(4 v_z²) e^{−y v_xy²/v_z²}, y = τ²/(4σ²): the same in every channel
+    y = jnp.where(rough, tau * tau / (4.0 * jnp.where(rough, sigma * sigma, 1.0)), 0.0)
+    yt = y * geom.vxy2 / geom.vz2
+    d_r = jnp.where(rough, y / (4.0 * geom.vz2) * jnp.exp(-yt), 0.0)
+    smooth = ghat <= ROUGH_THRESHOLD + 1.0
+    g_s, e_s = jnp.where(smooth, g, 0.0), jnp.where(smooth, e, 0.0)
+    live = (geom.inv_cc > 0.0) & smooth & (ghat > 0.0) & jnp.any(-g_s - e_s * (1.0 / TAYLOR_TERMS) >= _EXP_DEAD, axis=0)
+    if TRUNC is not None:
+        live = live & jnp.any(_series_bound(geom, tau, e_s) >= math.log(TRUNC), axis=0)
+    sums = _series_sums_if_any(g_s, e_s, live, derivs)
+    t = sums[0]
+    d = (1.0 - w) * (n_c * t) + w * d_r
+    fres = fresnel_cook(eta, geom.c)
+    amp = fres * s * geom.gfac * geom.inv_cc  # F S G/(π cosθi cosθo), in Eq. 71's order (see `Geometry`)
+    f = amp[:, None] * d.T
+    if not derivs:
+        return f, None
+    u_s, v_s = sums[1], sums[2]
+    # d/dr of S and of h = 1/√(1 + x²); then dσ/dσ0 = h − r dh/dr, dσ/dτ = ½ dh/dr (σ0 ∂r/∂τ = ½)
+    ds_dr = jnp.where(rough0, 0.0, dsi * s1o + s1i * dso)
+    dh_dr = -x * h * h * h * dx
+    dsig = (jnp.where(alive, h - r * dh_dr, 0.0), jnp.where(alive, 0.5 * dh_dr, 0.0))
+    ds = (ds_dr * (-r / jnp.where(rough0, 1.0, sigma0)), ds_dr * (r / tau))
+    blend = (ghat > ROUGH_THRESHOLD) & (ghat < ROUGH_THRESHOLD + 1.0)
+    parts = []
+    for p, dtau in enumerate((0.0, 1.0)):
+        dg = 2.0 * k_g * (sigma * geom.vz2 * dsig[p])  # (3, n)
+        de = 2.0 * k_e * (tau * geom.vxy2 * dtau)
+        dn = 0.5 * k_e * tau * dtau
+        dt = (u_s - t) * dg - v_s * de
+        dw = jnp.where(blend, dg[0], 0.0)
+        # dD_R = D_R (1 − y v_xy²/v_z²) (2dτ/τ − 2dσ/σ)
+        dd_r = d_r * (1.0 - yt) * 2.0 * (dtau / tau - dsig[p] / jnp.where(rough, sigma, 1.0))
+        dd = (1.0 - w) * (dn * t + n_c * dt) + dw * (d_r - n_c * t) + w * dd_r
+        parts.append((fres * ds[p] * geom.gfac * geom.inv_cc)[:, None] * d.T + amp[:, None] * dd.T)
+    eta = jnp.asarray(eta, jnp.float64)
+    dfres = jax.jvp(lambda q: fresnel_cook(q, geom.c), (eta,), (jnp.ones_like(eta),))[1]
+    parts.append((dfres * s * geom.gfac * geom.inv_cc)[:, None] * d.T)
+    return f, tuple(parts)
+
+
+def _series_sums_if_any(g, e, live, tangent):
+    """`_series_sums`, skipped (zeros) when no pair is live (the rough regime of most fits)."""
+    zeros = lambda: (jnp.zeros_like(g),) * (3 if tangent else 1)
+    return jax.lax.cond(jnp.any(live), lambda: _series_sums(g, e, live, tangent), zeros)
+
+
+@jax.custom_jvp
+def _lobe(sigma0, tau, eta, geom):
+    return _lobe_terms(sigma0, tau, eta, geom, derivs=False)[0]
+
+
+def _lobe_jvp(primals, tangents):
+    sigma0, tau, eta, geom = primals
+    dgeom = tangents[3]
+    if not all(type(t) is SymbolicZero for t in jax.tree_util.tree_leaves(dgeom)):
+        raise NotImplementedError("he.lobe_prepared: derivatives with respect to the prepared geometry")
+    f, (j_s, j_t, j_e) = _lobe_terms(sigma0, tau, eta, geom, derivs=True)
+    out = jnp.zeros_like(f)
+    for jac, dp in ((j_s, tangents[0]), (j_t, tangents[1]), (j_e, tangents[2])):
+        if type(dp) is not SymbolicZero:
+            out = out + jac * jnp.asarray(dp)[..., None]
+    return f, out
+
+
+_lobe.defjvp(_lobe_jvp, symbolic_zeros=True)
+
+
+def lobe_prepared(shape, geom: Geometry):
+    """The lobe f_dd (n, 3) at shape params {"sigma", "tau", "eta"} (scalars, or (n,) per pair) from `prepare`.
+
+    Equal to `lobe(shape, wi, wo)` (HE_MODEL.md §1–§7) up to rounding, except that values below `TRUNC` may be
+    0. Differentiable in the shape params (forward mode by a custom rule with hand-written partials, reverse
+    mode by transposition); the geometry is a constant (differentiating with respect to it raises)."""
+    n_blocks, block = geom.inv_cc.shape
+    params = [jnp.asarray(shape[k], jnp.float64) for k in ("sigma", "tau", "eta")]
+    scalar = [x.ndim == 0 for x in params]
+    per_pair = [
+        _pad_blocks(jnp.broadcast_to(x, (geom.size,)), 1.0, block)
+        for x, sc in zip(params, scalar, strict=True)
+        if not sc
+    ]
+
+    def one(args):
+        g, rest = args[0], iter(args[1:])
+        p = [x if sc else next(rest) for x, sc in zip(params, scalar, strict=True)]
+        return _lobe(*p, g)
+
+    if n_blocks == 1:
+        out = one((jax.tree_util.tree_map(lambda x: x[0], geom), *(x[0] for x in per_pair)))[None]
+    else:
+        out = jax.lax.map(one, (geom, *per_pair))
+    return out.reshape(n_blocks * block, 3)[: geom.size]
 
 
 def he_dd(sigma0, tau, eta, wi, wo):
@@ -347,37 +467,54 @@ def he_dd(sigma0, tau, eta, wi, wo):
 
     f_dd = F(η, wi·h) S(σ0, τ) G D_c(σ, τ) / (π cosθi cosθo) (He'91 Eq. 71), 0 unless z(wi) > 0 and
     z(wo) > 0. sigma0, tau, eta are scalars, or arrays that broadcast against the batch shape of wi, wo.
-    Inputs are cast to float64.
+    Inputs are cast to float64. The same as `lobe_prepared` on `prepare(wi, wo)`.
     """
     wi = jnp.asarray(wi, dtype=jnp.float64)
     wo = jnp.asarray(wo, dtype=jnp.float64)
-    shape = jnp.broadcast_shapes(wi.shape[:-1], wo.shape[:-1])
     params = [jnp.asarray(x, dtype=jnp.float64) for x in (sigma0, tau, eta)]
-    shape = jnp.broadcast_shapes(shape, *(x.shape for x in params))
+    shape = jnp.broadcast_shapes(wi.shape[:-1], wo.shape[:-1], *(x.shape for x in params))
     size = math.prod(shape)
-    scalar = [x.ndim == 0 for x in params]  # scalar params are closed over, per-pair ones are blocked
-    if BLOCK is None or size <= BLOCK:
-        flat = lambda x, tail: jnp.broadcast_to(x, shape + tail).reshape((size,) + tail)
-        p = [x if sc else flat(x, ()) for x, sc in zip(params, scalar, strict=True)]
-        return _he_dd(*p, flat(wi, (3,)), flat(wo, (3,))).reshape(shape + (3,))
-    n_blocks = -(-size // BLOCK)
-    pad = n_blocks * BLOCK - size
+    flat = lambda x, tail: jnp.broadcast_to(x, shape + tail).reshape((size,) + tail)
+    p = {k: x if x.ndim == 0 else flat(x, ()) for k, x in zip(("sigma", "tau", "eta"), params, strict=True)}
+    return lobe_prepared(p, prepare(flat(wi, (3,)), flat(wo, (3,)))).reshape(shape + (3,))
 
-    def blocks(x, tail, fill=None):  # (shape + tail) -> (n_blocks, BLOCK) + tail, padded with `fill` (or x[0])
-        x = jnp.broadcast_to(x, shape + tail).reshape((size,) + tail)
-        fill = jnp.broadcast_to(x[0] if fill is None else fill, (pad,) + tail)
-        return jnp.concatenate([x, fill]).reshape((n_blocks, BLOCK) + tail)
 
-    below = jnp.array([0.0, 0.0, -1.0])  # padding below the horizon: 0, and no series work
-    per_pair = [blocks(x, ()) for x, sc in zip(params, scalar, strict=True) if not sc]
+def shadowing1(sigma0, tau, cos_t):
+    """Single-direction shadowing S1(θ) of He'91 Eqs. 24–25 with the e^{−a²} erratum (`he_eq25::Errata`).
 
-    def one(args):
-        it = iter(args[2:])
-        p = [x if sc else next(it) for x, sc in zip(params, scalar, strict=True)]
-        return _he_dd(*p, args[0], args[1])
+    a = τ cotθ/(2σ0), Λ(a) = e^{−a²}/(2√π a) − ½erfc(a), S1 = (1 − ½erfc(a))/(1 + Λ(a)); S1 = 1 for σ0 < ε
+    and at θ = 0 (a = +∞). Evaluated as q/(q + e^{−a²}), q = 2√π a (1 − ½erfc a), which is the same
+    quotient without the 1/a (finite and → 0 at grazing). Broadcasts over sigma0, tau, cos_t.
+    """
+    sigma0 = jnp.asarray(sigma0, dtype=jnp.float64)
+    r = tau / (2.0 * jnp.where(sigma0 < EPS, 1.0, sigma0))
+    return jnp.where(sigma0 < EPS, 1.0, _s1_k(r, _cot(jnp.asarray(cos_t, jnp.float64)), False)[0])
 
-    out = jax.lax.map(one, (blocks(wi, (3,), below), blocks(wo, (3,), below), *per_pair))
-    return out.reshape((n_blocks * BLOCK, 3))[:size].reshape(shape + (3,))
+
+def effective_sigma(sigma0, tau, cos_i, cos_o):
+    """Effective rms roughness σ of He'91 Eqs. 80–83 (µm).
+
+    f0 = (K(θi) + K(θo))/√(8π), K(θ) = tanθ erfc(τ/(2σ0 tanθ)); x solves x e^{x²/2} = f0 by exactly 4 Newton
+    steps x ← x − (x e^{x²/2} − f0)/((1 + x²) e^{x²/2}) (written as x − (x − f0 e^{−x²/2})/(1 + x²), which cannot
+    overflow; the derivative (1 + x²) e^{x²/2} ≥ 1 > ε, so no step is ever skipped) from x0 = f0 if f0 ≤ 1
+    else √(2 ln f0); σ = σ0/√(1 + x²), and σ = 0 for σ0 ≤ ε.
+    """
+    sigma0 = jnp.asarray(sigma0, dtype=jnp.float64)
+    r = tau / (2.0 * jnp.where(sigma0 <= EPS, 1.0, sigma0))
+    k = sum(_s1_k(r, _cot(jnp.asarray(c, jnp.float64)), False)[1] for c in (cos_i, cos_o))
+    x = _newton(k / _SQRT_8PI, None)[0]
+    return jnp.where(sigma0 > EPS, sigma0 / jnp.sqrt(1.0 + x * x), 0.0)
+
+
+def geometric_factor(wi, wo):
+    """G of He'91 Eq. 76 in closed form: (|v|²/v_z)² = 2(1 + wi·wo)/cos²θh, v = wi + wo.
+
+    BBM's frame-based form is NaN at θ = 0 and is replaced by 1 in the retro cone; this is the exact value
+    there too (4/cos²θ at wi = wo). Requires v_z > 0.
+    """
+    v = wi + wo
+    v2 = jnp.sum(v * v, axis=-1)
+    return (v2 / v[..., 2]) ** 2
 
 
 def regime(sigma0, tau, wi, wo):
