@@ -41,10 +41,10 @@ Deviations from the paper (all as in BBM / the published fits, except the G item
 Numerics: float64 throughout; batched, no Python loops over samples.
 
 * Prepared geometry. `prepare(wi, wo)` computes once per set of directions every per-pair term that does not
-  depend on (σ0, τ, η) — cotθi, cotθo, c = wi·h, G, 1/(π cosθi cosθo), ln of their product, v_z², v_xy² — as a
-  `Geometry` pytree, padded to whole blocks of `BLOCK` pairs; `lobe_prepared(shape, geom)` evaluates the lobe
-  from it (`lax.map` over the blocks, so every block works on cache-resident arrays). `he_dd` and the model's
-  lobe are `lobe_prepared` on `prepare(wi, wo)`.
+  depend on (σ0, τ, η) — cotθi, cotθo, c = wi·h, G, 1/(π cosθi cosθo), a bound on ln of their product, v_z²,
+  v_xy² — as a `Geometry` pytree, padded to whole blocks of `BLOCK` pairs; `lobe_prepared(shape, geom)`
+  evaluates the lobe from it (`lax.map` over the blocks, so every block works on cache-resident arrays).
+  `he_dd` and the model's lobe are `lobe_prepared` on `prepare(wi, wo)`.
 * Factorisation. σ0 and τ enter S1 and K (Eqs. 24–25, 82), hence x and the effective σ, only through
   r = τ/(2σ0): a = r cotθ. In the rough regime N_c R_c = y/(4 v_z²) e^{−y v_xy²/v_z²}, y = τ²/(4σ²), is the
   same in every channel and is formed once.
@@ -100,6 +100,7 @@ _A_MAX = 30.0
 _COS_FLOOR = 1e-100
 _SQRT_PI = math.sqrt(math.pi)
 _SQRT_8PI = math.sqrt(8.0 * math.pi)
+_LN2 = math.log(2.0)
 
 
 def _lam():
@@ -247,7 +248,7 @@ class Geometry:
     c: jax.Array  # wi·h = |v|/2 (Fresnel's cosine)
     gfac: jax.Array  # G = |v|⁴/v_z² (Eq. 76, closed form)
     inv_cc: jax.Array  # 1/(π cosθi cosθo) (Eq. 71); 0 below the horizon
-    log_geo: jax.Array  # ln(G/(π cosθi cosθo)) (−inf below the horizon), for the truncation bound
+    log_geo: jax.Array  # ≥ ln(G/(π cosθi cosθo)) (within ln 4; −inf below the horizon), for the truncation bound
     vz2: jax.Array  # v_z² = (cosθi + cosθo)²
     vxy2: jax.Array  # v_x² + v_y²
     size: int
@@ -284,7 +285,9 @@ def prepare(wi, wo) -> Geometry:
     vz2 = v[..., 2] ** 2
     gfac = (v2 / v[..., 2]) ** 2
     inv_cc = jnp.where(up, 1.0 / (jnp.pi * ci * co), 0.0)
-    log_geo = jnp.where(up, jnp.log(gfac) - jnp.log(jnp.where(up, jnp.pi * ci * co, 1.0)), -jnp.inf)
+    # an upper bound on ln(G/(π cosθi cosθo)) from the binary exponents (x = m 2^k, m < 1: ln x < k ln 2), which
+    # is all the truncation bound needs and costs no logarithm
+    log_geo = jnp.where(up, (jnp.frexp(gfac)[1] + jnp.frexp(inv_cc)[1]).astype(jnp.float64) * _LN2, -jnp.inf)
     block = n if BLOCK is None else min(BLOCK, max(n, 1))
     fields = [(_cot(ci), 1.0), (_cot(co), 1.0), (0.5 * jnp.sqrt(v2), 1.0), (gfac, 1.0), (inv_cc, 0.0)]
     fields += [(log_geo, -jnp.inf), (vz2, 4.0), (v[..., 0] ** 2 + v[..., 1] ** 2, 0.0)]
