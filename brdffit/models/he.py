@@ -427,7 +427,9 @@ def _lobe_jvp(primals, tangents):
     dgeom = tangents[3]
     if not all(type(t) is SymbolicZero for t in jax.tree_util.tree_leaves(dgeom)):
         raise NotImplementedError("he.lobe_prepared: derivatives with respect to the prepared geometry")
-    f, (j_s, j_t, j_e) = _lobe_terms(sigma0, tau, eta, geom, derivs=True)
+    # the barrier materialises the partials once: fused into the tangent outputs (3 of them under the fitter's
+    # jacfwd) XLA would recompute them per output (measured 2x slower)
+    f, (j_s, j_t, j_e) = jax.lax.optimization_barrier(_lobe_terms(sigma0, tau, eta, geom, derivs=True))
     out = jnp.zeros_like(f)
     for jac, dp in ((j_s, tangents[0]), (j_t, tangents[1]), (j_e, tangents[2])):
         if type(dp) is not SymbolicZero:
