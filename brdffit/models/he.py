@@ -42,7 +42,7 @@ Numerics: float64 throughout; batched, no Python loops over samples.
 
 * Prepared geometry. `prepare(wi, wo)` computes once per set of directions every per-pair term that does not
   depend on (σ0, τ, η) — cotθi, cotθo, c = wi·h, G, 1/(π cosθi cosθo), a bound on ln of their product, v_z²,
-  v_xy² — as a `Geometry` pytree, padded to whole blocks of `BLOCK` pairs; `lobe_prepared(shape, geom)`
+  v_xy² — as a `PreparedPairs` pytree, padded to whole blocks of `BLOCK` pairs; `lobe_prepared(shape, geom)`
   evaluates the lobe from it (`lax.map` over the blocks, so every block works on cache-resident arrays).
   `he_dd` and the model's lobe are `lobe_prepared` on `prepare(wi, wo)`.
 * Factorisation. σ0 and τ enter S1 and K (Eqs. 24–25, 82), hence x and the effective σ, only through
@@ -82,138 +82,28 @@ from jax.custom_derivatives import SymbolicZero
 from jax.scipy.special import erfc
 
 from brdffit.models.base import linear_model
+from brdffit.models.he_series import (  # noqa: F401  (he.WAVELENGTHS, he.fresnel_cook, ...)
+    _A_MAX,
+    _COS_FLOOR,
+    _EXP_DEAD,
+    _LN2,
+    _SQRT_8PI,
+    _SQRT_PI,
+    CHUNK,
+    EPS,
+    NEWTON_STEPS,
+    ROUGH_THRESHOLD,
+    TAYLOR_TERMS,
+    WAVELENGTHS,
+    _lam,
+    _prefix_count,
+    _series_chunk,
+    _series_sums,
+    fresnel_cook,
+)
 from brdffit.models.param import Param
 from brdffit.models.registry import REGISTRY, register
 from brdffit.models.space import FitSpace
-
-#: Wavelengths of the R, G, B channels in µm (BBM `Config::wavelength()`).
-WAVELENGTHS = (0.645, 0.526, 0.444)
-#: Machine epsilon of float64, the ε of HE_MODEL.md (BBM `Constants::Epsilon` for doubleRGB).
-EPS = 2.220446049250313e-16
-#: Number of Taylor terms of the series (Eq. 78), the template argument 64.
-TAYLOR_TERMS = 64
-#: Newton–Raphson steps for the effective roughness (Eq. 81), the template argument 4.
-NEWTON_STEPS = 4
-#: ĝ above which the rough approximation is blended in (over [18, 19]).
-ROUGH_THRESHOLD = 18.0
-
-# a = τ cotθ/(2σ0) at and above which erfc(a) == 0 and exp(−a²) == 0 in float64, so S1 = 1 and K = 0 exactly.
-_A_MAX = 30.0
-# Floor on cosθ inside the formulas (keeps cosθi cosθo, v_z² and |v|⁴ from underflowing).
-_COS_FLOOR = 1e-100
-_SQRT_PI = math.sqrt(math.pi)
-_SQRT_8PI = math.sqrt(8.0 * math.pi)
-_LN2 = math.log(2.0)
-
-
-def _lam():
-    return jnp.asarray(WAVELENGTHS, dtype=jnp.float64)
-
-
-def fresnel_cook(eta, c):
-    """Cook & Torrance 1982 unpolarised dielectric Fresnel reflectance (BBM `fresnel::cook`), real η.
-
-    g = √max(0, η² − 1 + c²), F = max(0, ½ ((g − c)/(g + c))² [1 + ((c(g + c) − 1)/(c(g − c) + 1))²]).
-    g − c is formed as (η² − 1)/(g + c), so F = 0 exactly at η = 1 and η ≈ 1 loses no digits.
-    """
-    eta = jnp.asarray(eta, dtype=jnp.float64)
-    e2m1 = (eta - 1.0) * (eta + 1.0)
-    g = jnp.sqrt(jnp.maximum(0.0, e2m1 + c * c))
-    gpc = g + c
-    gmc = e2m1 / gpc
-    r1 = gmc / gpc
-    r2 = (c * gpc - 1.0) / (c * gmc + 1.0)
-    return jnp.maximum(0.0, 0.5 * r1 * r1 * (1.0 + r2 * r2))
-
-
-#: Pairs per chunk of the series loop (Eq. 78). In each block (`BLOCK`) only the pairs that need the series
-#: (ĝ ≤ 19, some term non-zero) are packed, in order, into chunks of this many; each chunk runs its term loop
-#: only until every pair in it has met BBM's stop rule. None: one chunk per block. Read at trace time.
-CHUNK = 512
-
-# −g − E/64 below this in every channel: exp underflows, every term is exactly 0 (so T = 0 and no stop ever
-# fires; such pairs are left out of the loop instead of running all 64 terms).
-_EXP_DEAD = -800.0
-
-
-def _series_chunk(g, e, alive, tangent):
-    """The term loop on one chunk: channels first, g, e (3, n), alive (n,) (pairs still summing).
-
-    A `while_loop` over m = 1..64 that exits once no pair of the chunk is summing. The carry holds g^m/m!
-    (built as ∏ g/m) and T; term m is added while the mask holds, then the mask drops where
-    min_c t_m < ε and min_c t_m < min_c t_{m−1} (t_0 = 0): the term that triggers the stop is included, as in
-    BBM. The terms are formed exactly as before the loop was made adaptive (same operations, same order).
-    With `tangent` it also sums U = Σ_m g^{m−1}/m! e^{−g−E/m} = Σ_m (m/g) t_m and V = Σ_m t_m/m, so that
-    dT = (U − T) dg − V dE (the summed terms are fixed by the stop rule, which is piecewise constant).
-    Returns a tuple of (3, n) arrays: (T,) or (T, U, V).
-    """
-    sums = (jnp.zeros_like(g),) * (3 if tangent else 1)
-    init = (jnp.asarray(0, jnp.int32), jnp.ones_like(g), sums, jnp.zeros_like(g[0]), alive)
-
-    def cond(carry):
-        k, _, _, _, alive = carry
-        return (k < TAYLOR_TERMS) & jnp.any(alive)
-
-    def body(carry):
-        k, prod, sums, prev, alive = carry
-        inv_m = 1.0 / (k + 1).astype(g.dtype)  # one scalar division per step; multiplies per element
-        ex = jnp.exp(-g - e * inv_m)
-        new = prod * (g * inv_m)  # g^m/m!
-        t = ex * new * inv_m
-        on = alive[None]
-        out = [sums[0] + jnp.where(on, t, 0.0)]
-        if tangent:
-            out.append(sums[1] + jnp.where(on, ex * prod * inv_m, 0.0))  # (m/g) t_m, also at g = 0
-            out.append(sums[2] + jnp.where(on, t * inv_m, 0.0))
-        tmin = jnp.minimum(jnp.minimum(t[0], t[1]), t[2])
-        alive = alive & ~((tmin < EPS) & (tmin < prev))
-        return k + 1, new, tuple(out), tmin, alive
-
-    return jax.lax.while_loop(cond, body, init)[2]
-
-
-def _prefix_count(mask):
-    """Inclusive running count of a 1-D bool mask (int32); a tree scan (much cheaper than cumsum on CPU)."""
-    return jax.lax.associative_scan(jnp.add, mask.astype(jnp.int32))
-
-
-def _series_sums(g, e, live, tangent):
-    """T (and U, V) of `_series_chunk` for g, e (3, n), with the series summed only for `live` pairs (n,).
-
-    The live pairs are packed, in order, to the front of (3, n_pad) arrays (a running count gives each its
-    slot; 1-D gathers); a `while_loop` runs the term loop on ceil(count/CHUNK) chunks of the packed arrays
-    (the rest are padding and never run); the sums are gathered back. Pairs that are not live get 0.
-    """
-    n = live.shape[0]
-    if n == 0:
-        return (jnp.zeros_like(g),) * (3 if tangent else 1)
-    chunk = n if CHUNK is None else max(1, min(CHUNK, n))
-    n_chunks_max = -(-n // chunk)
-    n_pad = n_chunks_max * chunk
-    pos = _prefix_count(live) - 1  # packed slot of each live pair
-    count = pos[-1] + 1
-    dest = jnp.where(live, pos, n_pad)  # out of range: dropped
-    src = jnp.zeros((n_pad,), jnp.int32).at[dest].set(jnp.arange(n, dtype=jnp.int32), mode="drop")
-    pack = lambda x: jnp.stack([x[c][src] for c in range(3)])  # 1-D gathers (a 2-D column gather is slow)
-    gp, ep = pack(g), pack(e)
-    alive = jnp.arange(n_pad, dtype=jnp.int32) < count
-    n_out = 3 if tangent else 1
-    outs0 = tuple(jnp.zeros((3, n_pad), g.dtype) for _ in range(n_out))
-
-    def body(carry):
-        j, outs = carry
-        at = j * chunk
-        cut = lambda x: jax.lax.dynamic_slice_in_dim(x, at, chunk, axis=-1)
-        res = _series_chunk(cut(gp), cut(ep), cut(alive), tangent)
-        outs = tuple(jax.lax.dynamic_update_slice_in_dim(o, r, at, axis=-1) for o, r in zip(outs, res, strict=True))
-        return j + 1, outs
-
-    n_chunks = (count + (chunk - 1)) // chunk
-    outs = jax.lax.while_loop(lambda c: c[0] < n_chunks, body, (jnp.asarray(0, jnp.int32), outs0))[1]
-    at = jnp.maximum(pos, 0)
-    unpack = lambda x: jnp.where(live, jnp.stack([x[c][at] for c in range(3)]), 0.0)
-    return tuple(unpack(o) for o in outs)
-
 
 # ----------------------------------------------------------------------------------------------------------
 # Prepared geometry: every per-pair term that does not depend on (σ0, τ, η)
@@ -238,7 +128,7 @@ BLOCK = 16384
     meta_fields=["size"],
 )
 @dataclasses.dataclass(frozen=True)
-class Geometry:
+class PreparedPairs:
     """The parameter-free per-pair terms of the He lobe for fixed directions (`prepare`), a pytree.
 
     Arrays (n_blocks, block) (the flat pairs padded to whole blocks); `size` is the number of real pairs.
@@ -270,8 +160,8 @@ def _pad_blocks(x, fill, block):
     return x.reshape(n_blocks, block)
 
 
-def prepare(wi, wo) -> Geometry:
-    """The `Geometry` of direction pairs wi, wo (n, 3) (flat batches; float64): compute it once per
+def prepare(wi, wo) -> PreparedPairs:
+    """The `PreparedPairs` of direction pairs wi, wo (n, 3) (flat batches; float64): compute it once per
     measurement set, then evaluate the lobe at any params with `lobe_prepared`."""
     wi = jnp.asarray(wi, dtype=jnp.float64).reshape(-1, 3)
     wo = jnp.asarray(wo, dtype=jnp.float64).reshape(-1, 3)
@@ -294,7 +184,7 @@ def prepare(wi, wo) -> Geometry:
     block = n if BLOCK is None else min(BLOCK, max(n, 1))
     fields = [(_cot(ci), 1.0), (_cot(co), 1.0), (0.5 * jnp.sqrt(v2), 1.0), (gfac, 1.0), (inv_cc, 0.0)]
     fields += [(log_geo, -jnp.inf), (vz2, 4.0), (v[..., 0] ** 2 + v[..., 1] ** 2, 0.0)]
-    return Geometry(*(_pad_blocks(x, fill, block) for x, fill in fields), size=n)
+    return PreparedPairs(*(_pad_blocks(x, fill, block) for x, fill in fields), size=n)
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -346,7 +236,7 @@ def _series_bound(geom, tau, e):
     return geom.log_geo + ln_n - e * (1.0 / TAYLOR_TERMS)
 
 
-def _lobe_terms(sigma0, tau, eta, geom: Geometry, derivs: bool):
+def _lobe_terms(sigma0, tau, eta, geom: PreparedPairs, derivs: bool):
     """f_dd (n, 3) from prepared geometry and, with `derivs`, its partials (∂/∂σ0, ∂/∂τ, ∂/∂η), each (n, 3).
 
     σ0 and τ enter S1, K (hence x and the effective σ = σ0/√(1 + x²)) only through r = τ/(2σ0), so those
@@ -386,7 +276,7 @@ def _lobe_terms(sigma0, tau, eta, geom: Geometry, derivs: bool):
     t = sums[0]
     d = (1.0 - w) * (n_c * t) + w * d_r
     fres = fresnel_cook(eta, geom.c)
-    amp = fres * s * geom.gfac * geom.inv_cc  # F S G/(π cosθi cosθo), in Eq. 71's order (see `Geometry`)
+    amp = fres * s * geom.gfac * geom.inv_cc  # F S G/(π cosθi cosθo), in Eq. 71's order (see `PreparedPairs`)
     f = amp[:, None] * d.T
     if not derivs:
         return f, None
@@ -443,7 +333,7 @@ def _lobe_jvp(primals, tangents):
 _lobe.defjvp(_lobe_jvp, symbolic_zeros=True)
 
 
-def lobe_prepared(shape, geom: Geometry):
+def lobe_prepared(shape, geom: PreparedPairs):
     """The lobe f_dd (n, 3) at shape params {"sigma", "tau", "eta"} (scalars, or (n,) per pair) from `prepare`.
 
     Equal to `lobe(shape, wi, wo)` (HE_MODEL.md §1–§7) up to rounding, except that values below `TRUNC` may be
