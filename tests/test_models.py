@@ -297,6 +297,7 @@ def test_energy_conserving_flags():
         "microfacet:ggx:smith-separable:schlick",
         "microfacet:ggx:smith-correlated:schlick",
         "microfacet:gtr:smith-correlated:schlick",
+        "microfacet:student-t:smith-correlated:schlick",
         "microfacet:ggx:smith-correlated:none",
         "microfacet:ggx:smith-correlated:dielectric",
         "microfacet:ggx:smith-correlated:conductor",

@@ -23,3 +23,7 @@ from brdffit.models import microfacet  # noqa: E402, F401
 from brdffit.models import he  # noqa: E402, F401
 from brdffit.models import oren_nayar  # noqa: E402, F401
 from brdffit.models import disney  # noqa: E402, F401
+from brdffit.models import sgd  # noqa: E402, F401
+from brdffit.models import student_t  # noqa: E402, F401
+from brdffit.models import epd  # noqa: E402, F401
+from brdffit.models import ward_gmd  # noqa: E402, F401

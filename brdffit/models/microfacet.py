@@ -125,7 +125,7 @@ GGX2 = register(
 
 # ---------------------------------------------------------------------------------- composable family
 
-NDF_CHOICES = ("phong", "beckmann", "ggx", "gtr")
+NDF_CHOICES = ("phong", "beckmann", "ggx", "gtr", "student-t")
 SHADOWING_CHOICES = ("implicit", "cook-torrance", "kelemen", "smith-separable", "smith-correlated")
 FRESNEL_CHOICES = ("none", "schlick", "dielectric", "conductor")
 DEFAULT = ("ggx", "smith-correlated", "schlick")
@@ -135,6 +135,8 @@ _NDF_PARAMS = {
     "beckmann": (ALPHA,),
     "ggx": (ALPHA,),
     "gtr": (ALPHA, Param("gamma", 0.5, 10.0, 2.0, doc="GTR tail exponent γ (1: Berry/GTR1, 2: GGX)")),
+    # Ribardière et al. 2017 (brdffit.terms.ndf.d_student_t, exact Λ); see brdffit.models.student_t
+    "student-t": (ALPHA, Param("gamma", 1.51, 40.0, 2.0, doc="Student-t tail γ (> 3/2; 2: GGX)")),
 }
 _FRESNEL_PARAMS = {
     "none": (),
@@ -161,14 +163,15 @@ def make_microfacet(ndf="ggx", shadowing="smith-correlated", fresnel="schlick", 
     """A microfacet BRDF f = ks · D(h) G(wi, wo) F(h·wi) / (4 cos θi cos θo) (Walter et al. 2007, Eq. 20),
     no diffuse term, zero below the horizon.
 
-    ndf ∈ {phong, beckmann, ggx, gtr} (`brdffit.terms.ndf`; params `n` | `alpha` | `alpha`, `gamma`);
+    ndf ∈ {phong, beckmann, ggx, gtr, student-t} (`brdffit.terms.ndf`; params `n` | `alpha` | `alpha`,
+    `gamma` | `alpha`, `gamma`);
     shadowing ∈ {implicit (cos θi cos θo), cook-torrance (V-groove), kelemen, smith-separable
     (G1(wi) G1(wo)), smith-correlated (1/(1 + Λi + Λo))} (`brdffit.terms.shadowing`);
     fresnel ∈ {none (1), schlick (RGB `f0`), dielectric (scalar `eta`, exact), conductor (RGB `eta`, `k`)}
     (`brdffit.terms.fresnel`), evaluated at h·wi. Plus an RGB `ks` scale.
 
     energy_conserving (albedo ≤ 1 for ks ≤ 1 with F = 1) is set for the Smith shadowing forms with the
-    Beckmann, GGX and GTR distributions, whose Λ is exact (numerical for GTR): then G2 ≤ G1(wi) and
+    Beckmann, GGX, GTR and Student-t distributions, whose Λ is exact (numerical for GTR): then G2 ≤ G1(wi) and
     ∫ D G1(wi) ⟨wi·m⟩ dm = cos θi bound the albedo by 1. With Phong the Λ is an approximation (Beckmann Λ at
     α = √(2/(n+2))) and the other G forms are not bounded by G1, so no promise is made.
 
@@ -209,7 +212,7 @@ def make_microfacet(ndf="ggx", shadowing="smith-correlated", fresnel="schlick", 
             f = 1.0
         return jnp.where(m[..., None], v * f * p["ks"], 0.0)
 
-    ec = shadowing.startswith("smith") and ndf in ("beckmann", "ggx", "gtr")
+    ec = shadowing.startswith("smith") and ndf in ("beckmann", "ggx", "gtr", "student-t")
     return Model(
         name=name or microfacet_name(ndf, shadowing, fresnel),
         params=params,
