@@ -101,17 +101,16 @@ def test_values_of_known_lines(published_dir):
 
 def test_load_published_reports_unmapped(published_dir):
     pub = load_published(published_dir)
-    assert len(pub) == 7 * 86
+    assert len(pub) == 7 * 86 + 100  # Ngan's seven files and bagher_sgd.fit (model `sgd`)
     assert pub[("gold-metallic-paint", "ward")]["alpha"] > 0
-    assert len(pub.unmapped) == 7 * 100  # the Löw and Bagher files: reported, not errors
+    assert len(pub.unmapped) == 6 * 100  # the Löw files: reported, not errors
     assert {f.model for f in pub.unmapped} == {
-        "Bagher",
         "LowAshikhminShirley",
         "LowCookTorrance",
         "LowMicrofacetFit",
         "LowSmooth",
     }
-    bagher = next(f for f in pub.unmapped if f.model == "Bagher")
+    bagher = parse_fit_file(published_dir / "bagher_sgd.fit")[0]
     assert len(bagher.fields["eta"]) == 2 and len(bagher.fields["eta"][0]) == 3  # nested lists parse
     assert isinstance(bagher.fields["c"][0], float)
 

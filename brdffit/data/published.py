@@ -250,7 +250,11 @@ def _number_or_rgb(v, what: str, where: str, rgb: bool):
 
 def to_registry(fit: PublishedFit) -> tuple[str, dict] | None:
     """(registry model name, params) for an Ngan fit — params name -> float or [r, g, b], with `kd` from the
-    Lambertian albedo (0 without one) — or None for a class that has no registry model (Löw, Bagher)."""
+    Lambertian albedo (0 without one) — or None for a class that has no registry model. Classes outside Ngan's
+    seven are mapped by their function in `CLASS_MAPPERS` (e.g. `bagher_to_registry`)."""
+    mapper = CLASS_MAPPERS.get(fit.model)
+    if mapper is not None:
+        return mapper(fit)
     entry = NGAN_CLASSES.get(fit.model)
     if entry is None:
         return None
@@ -301,3 +305,56 @@ def load_published(directory) -> PublishedSet:
             out[key] = mapped[1]
             out.where[key] = fit.where
     return out
+
+
+# ---------------------------------------------------------------------- Bagher et al. 2012 (bagher_sgd.fit)
+# `Bagher(albedo, alpha, p, eta, K, Lambda, c, k, theta0)`, every field per channel ([r, g, b]) and eta the
+# pair [[F0 r, g, b], [F1 r, g, b]] of Bagher's modified Schlick Fresnel (BBM include/bsdfmodel/bagher.h);
+# our model is `sgd` (brdffit.models.sgd, docs/models.md "Models after Ngan", docs/formats.md).
+BAGHER_FIELDS = ("albedo", "alpha", "p", "eta", "K", "Lambda", "c", "k", "theta0")
+BAGHER_RGB = ("alpha", "p", "Lambda", "c", "k", "theta0")
+# The error Bagher et al. minimised is not stated in bagher_sgd.fit (nor in BBM); it is recorded as unknown,
+# and the comparison scores these fits with every metric (docs/formats.md).
+BAGHER_METRIC: str | None = None
+
+
+def _rgb3(v, what: str, where: str) -> list[float]:
+    if isinstance(v, list) and len(v) == 3 and all(isinstance(x, float) for x in v):
+        return [float(x) for x in v]
+    raise DataError(f"{where}: {what} is {v!r}; expected [r, g, b]")
+
+
+def bagher_to_registry(fit: PublishedFit) -> tuple[str, dict]:
+    """('sgd', params) for a `Bagher(...)` fit: alpha, p, Lambda, c, k, theta0 by name; eta[0] -> F0,
+    eta[1] -> F1; kd the Lambertian albedo. BBM's D is K·(unnormalised SGD) with K printed per channel; ours
+    carries the exact normalisation K(α, p) (`brdffit.terms.ndf.sgd_norm`), so ks = albedo·K/K(α, p) makes
+    ks·D the published product exactly (K/K(α, p) = 1 to the printed precision)."""
+    import numpy as np
+
+    from brdffit.terms.ndf import sgd_norm
+
+    missing = sorted(set(BAGHER_FIELDS) - set(fit.fields))
+    extra = sorted(set(fit.fields) - set(BAGHER_FIELDS))
+    if missing or extra:
+        parts = [f"lacks {', '.join(missing)}"] if missing else []
+        parts += [f"has unexpected {', '.join(extra)}"] if extra else []
+        problem = "; ".join(parts)
+        raise DataError(f"{fit.where}: Bagher {problem}; expected fields {', '.join(BAGHER_FIELDS)}")
+    eta = fit.fields["eta"]
+    if not (isinstance(eta, list) and len(eta) == 2):
+        raise DataError(f"{fit.where}: Bagher eta is {eta!r}; expected [[F0 r, g, b], [F1 r, g, b]]")
+    params = {"kd": [0.0, 0.0, 0.0]}
+    if fit.diffuse is not None:
+        params["kd"] = _rgb3(fit.diffuse, "Lambertian albedo", fit.where)
+    for name in BAGHER_RGB:
+        params[name] = _rgb3(fit.fields[name], f"Bagher {name}", fit.where)
+    params["F0"] = _rgb3(eta[0], "Bagher eta[0] (F0)", fit.where)
+    params["F1"] = _rgb3(eta[1], "Bagher eta[1] (F1)", fit.where)
+    albedo = np.asarray(_rgb3(fit.fields["albedo"], "Bagher albedo", fit.where))
+    k_pub = np.asarray(_rgb3(fit.fields["K"], "Bagher K", fit.where))
+    k_ours = np.asarray(sgd_norm(np.asarray(params["alpha"]), np.asarray(params["p"])))
+    params["ks"] = [float(x) for x in albedo * k_pub / k_ours]
+    return "sgd", params
+
+
+CLASS_MAPPERS = {"Bagher": bagher_to_registry}
