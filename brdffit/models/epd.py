@@ -64,7 +64,8 @@ def epd_dg(p, wi, wo):
     x = jnp.where(m, jnp.clip(dot(h, wi), 0.0, 1.0), 1.0)
     b, q = p["beta"], p["p"]
     g = g_van_ginneken(nd.lambda_epd(cis, b, q), nd.lambda_epd(cos_, b, q), van_ginneken_lambda(wi, wo))
-    v = nd.d_epd(h[..., 2], b, q) * g / (4.0 * cis * cos_)
+    tan2 = (h[..., 0] ** 2 + h[..., 1] ** 2) / (h[..., 2] ** 2)  # h_z ≥ cos 45° > 0 (`nd.d_epd`)
+    v = nd.d_epd(h[..., 2], b, q, tan2) * g / (4.0 * cis * cos_)
     return jnp.where(m, v, 0.0), m, x
 
 

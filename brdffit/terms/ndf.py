@@ -255,6 +255,7 @@ NDF_PARAMS = {"phong": ("n",), "beckmann": ("alpha",), "ggx": ("alpha",), "gtr":
 from jax.scipy.special import betainc as _betainc  # noqa: E402
 from jax.scipy.special import gammaincc as _gammaincc  # noqa: E402
 from jax.scipy.special import gammaln as _gammaln  # noqa: E402
+from scipy.special import zeta as _scipy_zeta  # noqa: E402
 
 # ------------------------------------------------------------------------------- Student-t (Ribardière 2017)
 
@@ -377,16 +378,20 @@ def epd_norm(beta, p):
     return jnp.exp(jnp.log(p) - jnp.log(jnp.pi) - _gammaln(1.0 / p) - 2.0 * jnp.log(beta))
 
 
-def d_epd(cos_h, beta, p):
+def d_epd(cos_h, beta, p, tan2=None):
     """Exponential power distribution of slopes (Holzschuch & Pacanowski 2017, "A two-scale microfacet
     reflectance model combining reflection and diffraction", ToG 36(4), Eqs. 34–35; BBM include/ndf/epd.h):
 
         D = p / (π Γ(1/p) β²) · exp(−(tan²θh / β²)^p) / cos⁴θh,
 
-    normalised for every p > 0 (p = 1 is Beckmann with α = β). β is the roughness, p the kurtosis."""
+    normalised for every p > 0 (p = 1 is Beckmann with α = β). β is the roughness, p the kurtosis.
+    `tan2` (optional, same shape as cos_h): tan²θh computed from the half vector's components,
+    (hx² + hy²)/hz² — for p < 1 the slope of t^p at t = 0 is infinite, and tan²θh = (1 − cos²θh)/cos²θh from
+    a cosine rounded to 1 − 1e-16 would put a relative error of ~1e-7 on D at the peak."""
     cos_h = jnp.asarray(cos_h)
     m, c = _pos(cos_h)
-    w = safe_pow(_sin2(c) / (c * c * beta * beta), p)
+    t2 = _sin2(c) / (c * c) if tan2 is None else jnp.where(m, tan2, 0.0)
+    w = safe_pow(t2 / (beta * beta), p)
     e = -w - 4.0 * jnp.log(c)
     live = m & (e > -745.0)
     es = jnp.where(live, e, 0.0)
@@ -423,21 +428,44 @@ def _upper_gamma_off_zero(a, x):
     return jnp.where(pos, g_pos, g_neg)
 
 
-_GAMMA_GAP = 1e-5
+_EULER_GAMMA = 0.5772156649015329
+# ζ(k)/k for k = 2..24: ln Γ(1 + a) = −γ a + Σ_{k≥2} (−1)^k ζ(k) a^k / k for |a| < 1 (Abramowitz & Stegun 6.1.33)
+_ZETA_OVER_K = tuple(float(_scipy_zeta(k)) / k for k in range(2, 25))
+_SMALL_A = 0.05
+_SERIES_N = 30
+
+
+def _upper_gamma_small_a(a, x):
+    """Γ(a, x) for |a| < 0.05 and 0 < x ≤ 1, smooth through a = 0 (where it is E1(x)):
+
+        Γ(a, x) = (Γ(1 + a) − 1)/a − (x^a − 1)/a − x^a Σ_{n≥1} (−x)^n / (n! (a + n))
+
+    (Γ(a) − γ(a, x) with the series of γ(a, x), DLMF 8.7.1, and Γ(a) = Γ(1 + a)/a). The two 0/0 ratios are
+    written as expm1(t)/t · t/a, with ln Γ(1 + a)/a from its Taylor series (A&S 6.1.33), so nothing cancels."""
+    lg_a = jnp.full_like(a, -_EULER_GAMMA)  # ln Γ(1 + a) / a
+    term = a  # (−1)^k a^{k−1} at k = 2
+    for zk in _ZETA_OVER_K:
+        lg_a = lg_a + term * zk
+        term = -term * a
+    lx = jnp.log(x)
+    part1 = _expm1_over_x(a * lg_a) * lg_a
+    part2 = _expm1_over_x(a * lx) * lx
+    series = 0.0
+    fact = 1.0
+    for n in range(1, _SERIES_N + 1):
+        fact = fact * n
+        series = series + (-x) ** n / (fact * (a + n))
+    return part1 - part2 - jnp.exp(a * lx) * series
 
 
 def _log_upper_gamma(a, x):
-    """log Γ(a, x) (upper incomplete gamma) for x > 0 and a > −1, differentiable in a and x.
-
-    `_upper_gamma_off_zero` away from a = 0; for |a| < 1e-5 (where the recurrence cancels) the linear
-    interpolation between a = ±1e-5, whose error O(1e-10) relative is below that of the recurrence there."""
-    near = jnp.abs(a) < _GAMMA_GAP
-    af = jnp.where(near, _GAMMA_GAP, a)
-    lo = _upper_gamma_off_zero(jnp.full_like(af, -_GAMMA_GAP), x)
-    hi = _upper_gamma_off_zero(jnp.full_like(af, _GAMMA_GAP), x)
-    t = (a + _GAMMA_GAP) / (2.0 * _GAMMA_GAP)
-    g = jnp.where(near, lo + (hi - lo) * t, _upper_gamma_off_zero(af, x))
-    return jnp.log(g)
+    """log Γ(a, x) (upper incomplete gamma) for 0 < x ≤ 1 and a > −1, differentiable in a and x:
+    `_upper_gamma_small_a` for |a| < 0.05 (no cancellation at a = 0), else `_upper_gamma_off_zero`.
+    Tested against adaptive quadrature (tests/test_models_post_ngan.py)."""
+    near = jnp.abs(a) < _SMALL_A
+    af = jnp.where(near, 0.5, a)
+    an = jnp.where(near, a, 0.0)
+    return jnp.log(jnp.where(near, _upper_gamma_small_a(an, x), _upper_gamma_off_zero(af, x)))
 
 
 def sgd_norm(alpha, p):
