@@ -13,8 +13,8 @@ Eqs. 2.4–2.7), include/bsdfmodel/microfacet.h (Walter normalisation 4). See do
     G     = 1 / (1 + max(Λi, Λo) + λ(φ) min(Λi, Λo)),  λ(φ) = 4.41 φ/(4.41 φ + 1)
             (van Ginneken et al. 1998; Heitz 2014, Eq. 101), φ ∈ [0, π] the azimuth between wi and wo,
             Λ the Smith Λ of D_EPD (`brdffit.terms.ndf.lambda_epd`)
-    F     = the exact conductor reflectance for η + ik (`brdffit.terms.fresnel.conductor`, the same
-            formulas as Shirley 1985 Eqs. 2.4–2.7)
+    F     = the exact conductor reflectance for η + ik (Shirley 1985 Eqs. 2.4–2.7, `complex_fresnel`; the
+            same formulas as `brdffit.terms.fresnel.conductor`, with the square roots guarded)
 
 Differences from BBM: BBM interpolates a table of G1 from the paper; we use the Smith Λ computed by
 quadrature (exact to ~1e-14). BBM takes φ = |φi − φo| without wrapping it into [0, π], so the same pair of
@@ -30,7 +30,6 @@ import jax.numpy as jnp
 
 from brdffit.geometry import dot, half_vector
 from brdffit.models.base import Param, linear_model, register
-from brdffit.terms import fresnel as fr
 from brdffit.terms import ndf as nd
 
 BETA = Param("beta", 0.001, 1.0, 0.1, doc="EPD roughness β")
@@ -54,6 +53,24 @@ def g_van_ginneken(lam_i, lam_o, lam_phi):
     return 1.0 / (1.0 + jnp.maximum(lam_i, lam_o) + lam_phi * jnp.minimum(lam_i, lam_o))
 
 
+def complex_fresnel(x, eta, k):
+    """Shirley 1985 ("Physically based lighting calculations for computer graphics", Eqs. 2.4–2.7; BBM
+    include/bbm/fresnel_complex.h): with t = η² − k² − sin²θ, a² + b² = √(t² + 4η²k²), a = √((a² + b² + t)/2),
+    R_s = (a² + b² − 2a cosθ + cos²θ)/(a² + b² + 2a cosθ + cos²θ),
+    R_p = R_s (cos²θ (a² + b²) − (2a cosθ − sin²θ) sin²θ)/(cos²θ (a² + b²) + (2a cosθ + sin²θ) sin²θ),
+    F = (R_s + R_p)/2. The radicands are floored at 1e-300 (BBM: safe_sqrt at 0) so that tangents stay finite
+    where they vanish (k = 0 with η < 1 past the critical angle)."""
+    c2 = x * x
+    s2 = 1.0 - c2
+    t = eta * eta - k * k - s2
+    a2b2 = jnp.sqrt(jnp.maximum(t * t + 4.0 * eta * eta * k * k, 1e-300))
+    a = jnp.sqrt(jnp.maximum(0.5 * (a2b2 + t), 1e-300))
+    a2c = 2.0 * a * x
+    rs = (a2b2 - a2c + c2) / (a2b2 + a2c + c2)
+    rp = rs * (c2 * a2b2 - (a2c - s2) * s2) / (c2 * a2b2 + (a2c + s2) * s2)
+    return 0.5 * (rs + rp)
+
+
 def epd_dg(p, wi, wo):
     """D_EPD(h) G(wi, wo) / (4 cos θi cos θo), the lobe without its Fresnel factor, (...,); also returns
     (mask, h·wi)."""
@@ -72,7 +89,7 @@ def epd_dg(p, wi, wo):
 def epd_lobe(p, wi, wo):
     """D_EPD G_vanGinneken F_conductor(η, k, h·wi) / (4 cos θi cos θo) (module docstring), (..., 3)."""
     v, m, x = epd_dg(p, wi, wo)
-    v = jnp.where(m, v * fr.conductor(x, p["eta"], p["k"]), 0.0)
+    v = jnp.where(m, v * complex_fresnel(x, p["eta"], p["k"]), 0.0)
     return jnp.broadcast_to(v[..., None], v.shape + (3,))
 
 

@@ -38,7 +38,7 @@ from brdffit.terms import ndf as nd
 
 PARAMS = (
     Param("alpha", 1e-5, 1.0, 0.05, rgb=True, doc="SGD roughness α (Bagher 2012 §4)"),
-    Param("p", 0.0, 2.0, 0.64, rgb=True, doc="SGD shape p (power of the shifted gamma)"),
+    Param("p", 0.0, 1.9, 0.64, rgb=True, doc="SGD shape p (power of the shifted gamma)"),
     Param("F0", 0.0, 10.0, 1.0, rgb=True, doc="modified Schlick F0 (BBM eta[0])"),
     Param("F1", -1.0, 10.0, 0.0, rgb=True, doc="modified Schlick linear term F1 (BBM eta[1])"),
     Param("Lambda", 1e-8, 1e8, 1.0, rgb=True, doc="fitted G1 scale Λ (Bagher §5)"),

@@ -13,8 +13,9 @@ See docs/models.md, "Models after Ngan".
     G1  = 1/(1 + Λ), Λ the exact Smith Λ of D_t                          (`brdffit.terms.ndf.lambda_student_t`)
     F   = ½ ((g − x)/(g + x))² (1 + ((x(g + x) − 1)/(x(g − x) + 1))²), g = √(η² + x² − 1), x = h·wi
 
-Cook & Torrance's F is the exact unpolarised dielectric Fresnel reflectance for η ≥ 1, so it is
-`brdffit.terms.fresnel.dielectric` (the tests check it against the formula above). One difference from BBM:
+Cook & Torrance's F is the exact unpolarised dielectric Fresnel reflectance for η ≥ 1 (the tests check it
+against `brdffit.terms.fresnel.dielectric`); `cook_fresnel` evaluates it with a guarded square root so that
+the η-derivative stays finite at η = 1, x = 0 (g = 0). One difference from BBM:
 Λ is exact (incomplete beta function) where BBM uses the paper's fitted rational approximation of S2
 (Ribardière Eqs. 22–23); no published fits of this model exist to keep a meaning for. The separable Smith G
 with an exact Λ bounds the albedo by 1 (F ≤ 1, ks ≤ 1): `energy_conserving` (white furnace tested).
@@ -26,13 +27,22 @@ import jax.numpy as jnp
 
 from brdffit.geometry import dot, half_vector
 from brdffit.models.base import Param, linear_model, register
-from brdffit.terms import fresnel as fr
 from brdffit.terms import ndf as nd
 from brdffit.terms import shadowing as sh
 
 ALPHA = Param("alpha", 0.001, 1.5, 0.2, doc="Student-t roughness α")
 GAMMA = Param("gamma", 1.51, 40.0, 2.0, doc="Student-t tail γ (> 3/2; 2: GGX, ∞: Beckmann)")
 ETA = Param("eta", 1.0, 5.0, 1.5, doc="index of refraction η of the Cook-Torrance Fresnel term")
+
+
+def cook_fresnel(eta, x):
+    """Cook & Torrance 1982 Fresnel term (BBM include/bbm/fresnel_cook.h) for η ≥ 1, x = h·wi ∈ [0, 1]:
+    F = ½ ((g − x)/(g + x))² (1 + ((x(g + x) − 1)/(x(g − x) + 1))²), g = √(η² + x² − 1); g² is floored at
+    1e-300 (only reached at η = 1, x = 0, where F = 1 either way) to keep the tangent finite."""
+    g = jnp.sqrt(jnp.maximum(eta * eta + x * x - 1.0, 1e-300))
+    a = (g - x) / (g + x)
+    b = (x * (g + x) - 1.0) / (x * (g - x) + 1.0)
+    return 0.5 * a * a * (1.0 + b * b)
 
 
 def student_t_lobe(p, wi, wo):
@@ -45,7 +55,7 @@ def student_t_lobe(p, wi, wo):
     a, g = p["alpha"], p["gamma"]
     d = nd.d_student_t(h[..., 2], a, g)
     g2 = sh.g2_separable(nd.lambda_student_t(cis, a, g), nd.lambda_student_t(cos_, a, g))
-    v = d * g2 * fr.dielectric(x, p["eta"]) / (4.0 * cis * cos_)
+    v = d * g2 * cook_fresnel(p["eta"], x) / (4.0 * cis * cos_)
     v = jnp.where(m, v, 0.0)
     return jnp.broadcast_to(v[..., None], v.shape + (3,))
 
