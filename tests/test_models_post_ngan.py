@@ -408,8 +408,10 @@ def test_white_furnace(name, key, values, fixed):
     a = _furnace(model, key, values, fixed, lambda v: v)
     assert np.all(a <= 1.0 + 1e-3), a
     assert np.all(a > 0.05), a
-    if name in ("ward-gmd", "epd-dg") or name.endswith(":none"):
+    if name in ("ward-gmd", "epd-dg") or name.endswith("correlated:none"):
         assert a[0, 0] > 0.99  # narrow lobe at normal incidence: (almost) nothing lost
+    # (the γ = 1.6 Student-t keeps 0.972 at α = 0.05, normal incidence: its heavy tail reflects below the
+    # horizon — converged in the quadrature order, 0.97214796 at 20 and 30 nodes per segment)
 
 
 def test_energy_flags():
