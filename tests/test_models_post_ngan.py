@@ -21,7 +21,8 @@ from brdffit.fit import FitConfig, fit_materials
 from brdffit.measure import measurement_set
 from brdffit.models import Model, get_model
 from brdffit.models import epd as epd_mod
-from brdffit.terms import ndf
+from brdffit.terms import ndf as ndf_classic
+from brdffit.terms import ndf_after_ngan as ndf
 
 NEW = ("sgd", "student-t", "epd", "ward-gmd", "microfacet:student-t:smith-separable:schlick")
 
@@ -294,10 +295,11 @@ def test_lambda_limits_and_special_cases():
         assert v[2] == pytest.approx(v[3], rel=1e-12)
     th = jnp.cos(jnp.radians(jnp.array([5.0, 30.0, 60.0, 80.0, 89.0])))
     # γ = 2 is GGX, p = 1 is Beckmann (closed forms)
-    np.testing.assert_allclose(ndf.lambda_student_t(th, 0.3, 2.0), ndf.lambda_ggx(th, 0.3), rtol=1e-12)
-    np.testing.assert_allclose(ndf.d_student_t(th, 0.3, 2.0), ndf.d_ggx(th, 0.3), rtol=1e-12)
-    np.testing.assert_allclose(ndf.lambda_epd(th, 0.3, 1.0), ndf.lambda_beckmann(th, 0.3), rtol=1e-11, atol=1e-15)
-    np.testing.assert_allclose(ndf.d_epd(th, 0.3, 1.0), ndf.d_beckmann(th, 0.3), rtol=1e-12)
+    np.testing.assert_allclose(ndf.lambda_student_t(th, 0.3, 2.0), ndf_classic.lambda_ggx(th, 0.3), rtol=1e-12)
+    np.testing.assert_allclose(ndf.d_student_t(th, 0.3, 2.0), ndf_classic.d_ggx(th, 0.3), rtol=1e-12)
+    beck = ndf_classic.lambda_beckmann(th, 0.3)
+    np.testing.assert_allclose(ndf.lambda_epd(th, 0.3, 1.0), beck, rtol=1e-11, atol=1e-15)
+    np.testing.assert_allclose(ndf.d_epd(th, 0.3, 1.0), ndf_classic.d_beckmann(th, 0.3), rtol=1e-12)
 
 
 def test_ndf_jvp_finite():
@@ -423,6 +425,10 @@ def test_energy_flags():
 # -------------------------------------------------------------------------------------------- recovery
 
 REC_CFG = FitConfig(full_stride=(1, 3, 6), coarse_stride=(2, 6, 12))
+# the Student-t Λ (incomplete beta, finite-difference γ tangent) and the EPD Λ (256-node rule) cost ~10× a
+# closed-form Λ per bin: their recovery runs on a sparser set
+SPARSE_CFG = FitConfig(full_stride=(2, 4, 8), coarse_stride=(3, 8, 16))
+CFG = {"ward-gmd": REC_CFG, "student-t": SPARSE_CFG, "epd": SPARSE_CFG, "sgd": REC_CFG}
 REC_RANGES = {
     "ward-gmd": {"alpha": (0.03, 0.5)},
     "student-t": {"alpha": (0.05, 0.5), "gamma": (1.7, 6.0), "eta": (1.2, 3.0)},
@@ -439,8 +445,8 @@ def _synthetic_material(model, truth, i):
 def _recover(name, truths):
     model = get_model(name)
     mats = [_synthetic_material(model, t, i) for i, t in enumerate(truths)]
-    rows = fit_materials(mats, name, REC_CFG)
-    full = measurement_set(REC_CFG.full_stride)
+    rows = fit_materials(mats, name, CFG[name])
+    full = measurement_set(CFG[name].full_stride)
     for t, row in zip(truths, rows, strict=True):
         data = model.eval(model.params_from(t), full.wi, full.wo)
         rms = float(metrics.ngan_error(jnp.zeros_like(data), data, full))

@@ -327,11 +327,11 @@ def _rgb3(v, what: str, where: str) -> list[float]:
 def bagher_to_registry(fit: PublishedFit) -> tuple[str, dict]:
     """('sgd', params) for a `Bagher(...)` fit: alpha, p, Lambda, c, k, theta0 by name; eta[0] -> F0,
     eta[1] -> F1; kd the Lambertian albedo. BBM's D is K·(unnormalised SGD) with K printed per channel; ours
-    carries the exact normalisation K(α, p) (`brdffit.terms.ndf.sgd_norm`), so ks = albedo·K/K(α, p) makes
+    carries the exact normalisation K(α, p) (`brdffit.terms.ndf_after_ngan.sgd_norm`), so ks = albedo·K/K(α, p) makes
     ks·D the published product exactly (K/K(α, p) = 1 to the printed precision)."""
     import numpy as np
 
-    from brdffit.terms.ndf import sgd_norm
+    from brdffit.terms.ndf_after_ngan import sgd_norm
 
     missing = sorted(set(BAGHER_FIELDS) - set(fit.fields))
     extra = sorted(set(fit.fields) - set(BAGHER_FIELDS))

@@ -9,10 +9,10 @@ Eqs. 2.4–2.7), include/bsdfmodel/microfacet.h (Walter normalisation 4). See do
 
     f = kd/π + ks D_EPD(h) G(wi, wo) F(η + ik, h·wi) / (4 cos θi cos θo)
 
-    D_EPD = p/(π Γ(1/p) β²) exp(−(tan²θh/β²)^p) / cos⁴θh                       (`brdffit.terms.ndf.d_epd`)
+    D_EPD = p/(π Γ(1/p) β²) exp(−(tan²θh/β²)^p) / cos⁴θh                       (`brdffit.terms.ndf_after_ngan.d_epd`)
     G     = 1 / (1 + max(Λi, Λo) + λ(φ) min(Λi, Λo)),  λ(φ) = 4.41 φ/(4.41 φ + 1)
             (van Ginneken et al. 1998; Heitz 2014, Eq. 101), φ ∈ [0, π] the azimuth between wi and wo,
-            Λ the Smith Λ of D_EPD (`brdffit.terms.ndf.lambda_epd`)
+            Λ the Smith Λ of D_EPD (`brdffit.terms.ndf_after_ngan.lambda_epd`)
     F     = the exact conductor reflectance for η + ik (Shirley 1985 Eqs. 2.4–2.7, `complex_fresnel`; the
             same formulas as `brdffit.terms.fresnel.conductor`, with the square roots guarded)
 
@@ -30,7 +30,7 @@ import jax.numpy as jnp
 
 from brdffit.geometry import dot, half_vector
 from brdffit.models.base import Param, linear_model, register
-from brdffit.terms import ndf as nd
+from brdffit.terms import ndf_after_ngan as nd
 
 BETA = Param("beta", 0.001, 1.0, 0.1, doc="EPD roughness β")
 P = Param("p", 0.1, 5.0, 1.0, doc="EPD kurtosis p (1: Beckmann)")

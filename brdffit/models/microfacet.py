@@ -21,6 +21,7 @@ from brdffit.geometry import dot, half_vector
 from brdffit.models.base import KS, REGISTRY, Model, Param, UnknownModelError, linear_model, register
 from brdffit.terms import fresnel as fr
 from brdffit.terms import ndf as nd
+from brdffit.terms import ndf_after_ngan as nd_after
 from brdffit.terms import shadowing as sh
 
 
@@ -135,7 +136,7 @@ _NDF_PARAMS = {
     "beckmann": (ALPHA,),
     "ggx": (ALPHA,),
     "gtr": (ALPHA, Param("gamma", 0.5, 10.0, 2.0, doc="GTR tail exponent γ (1: Berry/GTR1, 2: GGX)")),
-    # Ribardière et al. 2017 (brdffit.terms.ndf.d_student_t, exact Λ); see brdffit.models.student_t
+    # Ribardière et al. 2017 (brdffit.terms.ndf_after_ngan.d_student_t, exact Λ); see brdffit.models.student_t
     "student-t": (ALPHA, Param("gamma", 1.51, 40.0, 2.0, doc="Student-t tail γ (> 3/2; 2: GGX)")),
 }
 _FRESNEL_PARAMS = {
@@ -147,6 +148,9 @@ _FRESNEL_PARAMS = {
         Param("k", 0.0, 20.0, 3.0, rgb=True, doc="imaginary part (extinction) of the complex index"),
     ),
 }
+# the distributions of `brdffit.terms.ndf` and `brdffit.terms.ndf_after_ngan` (D, Λ) and their param names
+ALL_NDFS = {**nd.NDFS, **nd_after.NDFS}
+ALL_NDF_PARAMS = {**nd.NDF_PARAMS, **nd_after.NDF_PARAMS}
 KS_SCALE = Param("ks", 0.0, float("inf"), 1.0, rgb=True, doc="specular scale")
 
 
@@ -163,8 +167,8 @@ def make_microfacet(ndf="ggx", shadowing="smith-correlated", fresnel="schlick", 
     """A microfacet BRDF f = ks · D(h) G(wi, wo) F(h·wi) / (4 cos θi cos θo) (Walter et al. 2007, Eq. 20),
     no diffuse term, zero below the horizon.
 
-    ndf ∈ {phong, beckmann, ggx, gtr, student-t} (`brdffit.terms.ndf`; params `n` | `alpha` | `alpha`,
-    `gamma` | `alpha`, `gamma`);
+    ndf ∈ {phong, beckmann, ggx, gtr, student-t} (`brdffit.terms.ndf`, `brdffit.terms.ndf_after_ngan`; params `n` |
+    `alpha` | `alpha`, `gamma` | `alpha`, `gamma`);
     shadowing ∈ {implicit (cos θi cos θo), cook-torrance (V-groove), kelemen, smith-separable
     (G1(wi) G1(wo)), smith-correlated (1/(1 + Λi + Λo))} (`brdffit.terms.shadowing`);
     fresnel ∈ {none (1), schlick (RGB `f0`), dielectric (scalar `eta`, exact), conductor (RGB `eta`, `k`)}
@@ -181,8 +185,8 @@ def make_microfacet(ndf="ggx", shadowing="smith-correlated", fresnel="schlick", 
     _check("ndf", ndf, NDF_CHOICES)
     _check("shadowing", shadowing, SHADOWING_CHOICES)
     _check("fresnel", fresnel, FRESNEL_CHOICES)
-    d_fn, lam_fn = nd.NDFS[ndf]
-    shape_names = nd.NDF_PARAMS[ndf]
+    d_fn, lam_fn = ALL_NDFS[ndf]
+    shape_names = ALL_NDF_PARAMS[ndf]
     params = _NDF_PARAMS[ndf] + _FRESNEL_PARAMS[fresnel] + (KS_SCALE,)
 
     def eval_fn(p, wi, wo):

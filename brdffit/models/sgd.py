@@ -10,15 +10,15 @@ include/bbm/fresnel_schlick.h. See docs/models.md, "Models after Ngan".
 
     f = kd/π + ks ⊙ D(h) G1(wi) G1(wo) F(h·wi) / (π cos θi cos θo)              (per RGB channel)
 
-    D     = K P22(tan²θh) / (π cos⁴θh),  P22(t) = exp(−(α + t/α)) / (α + t/α)^p   (`brdffit.terms.ndf.d_sgd`)
+    D     = K P22(tan²θh) / (π cos⁴θh),  P22(t) = exp(−(α + t/α)) / (α + t/α)^p   (`brdffit.terms.ndf_after_ngan.d_sgd`)
     G1(ω) = 1 + Λ (1 − exp(c (θ − θ0)^k))  for θ > θ0, else 1;  θ the polar angle of ω        (Bagher §5)
     F(x)  = F0 + (1 − F0)(1 − x)^5 − F1 x                                          (Bagher's modified Schlick)
 
 Every shape parameter is per channel (RGB), as published. Differences from the BBM form, each leaving the
 published parameters their meaning:
 - K is not a parameter: BBM's K is the normalisation of D, which our D carries exactly (K = 1/(α Γ(1−p, α)),
-  `brdffit.terms.ndf.sgd_norm`); a published (albedo, K) maps to ks = albedo·K_pub/K(α, p) so that the product
-  ks·D is the published one (`brdffit.data.published`). The published K agree with K(α, p) to ~1e-5
+  `brdffit.terms.ndf_after_ngan.sgd_norm`); a published (albedo, K) maps to ks = albedo·K_pub/K(α, p) so
+  that the product ks·D is the published one (`brdffit.data.published`). The published K agree with K(α, p) to ~1e-5
   relative (the precision printed; tests/test_models_post_ngan.py).
 - The fitted G1 and the modified F can be negative for some parameters (c (θ − θ0)^k large; F1 > F0 + ...);
   there BBM's BRDF is negative, ours clamps G1 and F at 0. Elsewhere they are identical.
@@ -34,7 +34,7 @@ import jax.numpy as jnp
 
 from brdffit.geometry import dot, half_vector
 from brdffit.models.base import Param, linear_model, register
-from brdffit.terms import ndf as nd
+from brdffit.terms import ndf_after_ngan as nd
 
 PARAMS = (
     Param("alpha", 1e-5, 1.0, 0.05, rgb=True, doc="SGD roughness α (Bagher 2012 §4)"),

@@ -9,8 +9,8 @@ See docs/models.md, "Models after Ngan".
 
     f = kd/π + ks D_t(h) G1(wi) G1(wo) F(η, h·wi) / (4 cos θi cos θo)
 
-    D_t = 1 / (π α² cos⁴θh (1 + tan²θh/((γ − 1)α²))^γ)                    (`brdffit.terms.ndf.d_student_t`)
-    G1  = 1/(1 + Λ), Λ the exact Smith Λ of D_t                          (`brdffit.terms.ndf.lambda_student_t`)
+    D_t = 1 / (π α² cos⁴θh (1 + tan²θh/((γ − 1)α²))^γ)        (`brdffit.terms.ndf_after_ngan.d_student_t`)
+    G1  = 1/(1 + Λ), Λ the exact Smith Λ of D_t         (`brdffit.terms.ndf_after_ngan.lambda_student_t`)
     F   = ½ ((g − x)/(g + x))² (1 + ((x(g + x) − 1)/(x(g − x) + 1))²), g = √(η² + x² − 1), x = h·wi
 
 Cook & Torrance's F is the exact unpolarised dielectric Fresnel reflectance for η ≥ 1 (the tests check it
@@ -27,7 +27,7 @@ import jax.numpy as jnp
 
 from brdffit.geometry import dot, half_vector
 from brdffit.models.base import Param, linear_model, register
-from brdffit.terms import ndf as nd
+from brdffit.terms import ndf_after_ngan as nd
 from brdffit.terms import shadowing as sh
 
 ALPHA = Param("alpha", 0.001, 1.5, 0.2, doc="Student-t roughness α")

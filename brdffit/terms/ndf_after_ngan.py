@@ -1,0 +1,275 @@
+"""Microfacet distributions after Ngan et al. 2005, with their normalisation and Smith Λ: Student-t
+(Ribardière et al. 2017), exponential power (Holzschuch & Pacanowski 2017), shifted gamma (Bagher et al. 2012).
+
+Conventions as `brdffit.terms.ndf` (D a function of cos θh, ∫ D cos θh dω = 1, 0 for cos θh ≤ 0; Λ a function
+of cos θ, 0 at normal incidence, +inf at the horizon; safe under jax.jvp/grad). The forms are those of the BSDF
+benchmark (bsdfbenchmark/bbm) files include/ndf/{studentt,epd,sgd}.h, transcribed from the maths; see
+docs/models.md, "Models after Ngan".
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+from jax.scipy.special import betainc as _betainc
+from jax.scipy.special import gammaincc as _gammaincc
+from jax.scipy.special import gammaln as _gammaln
+from scipy.special import zeta as _scipy_zeta
+
+from brdffit.terms.ndf import _LN2, _TINY_COS, _expm1_over_x, _pos, _sin2, safe_pow
+
+# ------------------------------------------------------------------------------- Student-t (Ribardière 2017)
+
+
+def d_student_t(cos_h, alpha, gamma):
+    """Student-t distribution of slopes (Ribardière, Bringier, Meneveaux, Simonot 2017, "STD: Student's
+    t-Distribution of Slopes for Microfacet Based BSDFs", CGF 36(2); isotropic form of BBM
+    include/ndf/studentt.h):
+
+        D = 1 / (π α² cos⁴θh (1 + tan²θh / ((γ − 1) α²))^γ),   γ > 1,
+
+    normalised (∫ D cos θh dω = 1 for every γ > 1); γ = 2 is GGX, γ → ∞ Beckmann. Written as
+    ((γ−1)α²)^γ cos^{2γ−4}θh / (π α² ((γ−1)α² cos²θh + sin²θh)^γ) in log space (no overflow at grazing)."""
+    cos_h = jnp.asarray(cos_h)
+    m, c = _pos(cos_h)
+    q = (gamma - 1.0) * alpha * alpha
+    den = q * c * c + _sin2(c)
+    logd = gamma * jnp.log(q) + (2.0 * gamma - 4.0) * jnp.log(c) - gamma * jnp.log(den)
+    logd = logd - jnp.log(jnp.pi * alpha * alpha)
+    return jnp.where(m, jnp.exp(logd), 0.0)
+
+
+_FD_STEP = 1e-5
+
+
+@jax.custom_jvp
+def _betainc_half(a, x):
+    """Regularised incomplete beta I_x(a, 1/2), differentiable in a (JAX's betainc is differentiable in x
+    only): the a-tangent is a central difference with step 1e-5·max(1, a) (relative accuracy ~1e-9 in
+    float64), the x-tangent the exact x^{a−1}(1−x)^{−1/2}/B(a, 1/2)."""
+    return _betainc(a, 0.5, x)
+
+
+@_betainc_half.defjvp
+def _betainc_half_jvp(primals, tangents):
+    a, x = primals
+    da, dx = tangents
+    v = _betainc(a, 0.5, x)
+    h = _FD_STEP * jnp.maximum(1.0, a)
+    d_a = (_betainc(a + h, 0.5, x) - _betainc(a - h, 0.5, x)) / (2.0 * h)
+    inside = (x > 0) & (x < 1)
+    xs = jnp.where(inside, x, 0.5)
+    log_beta = _gammaln(a) + _gammaln(0.5) - _gammaln(a + 0.5)
+    d_x = jnp.where(inside, jnp.exp((a - 1.0) * jnp.log(xs) - 0.5 * jnp.log1p(-xs) - log_beta), 0.0)
+    return v, d_a * da + d_x * dx
+
+
+def lambda_student_t(cos_t, alpha, gamma):
+    """Exact Smith Λ of the Student-t distribution (γ > 3/2), in closed form with the incomplete beta function.
+
+    Smith's Λ = (1/μ) ∫_μ^∞ (q − μ) P2(q) dq, μ = cot θ, with the 1D slope marginal of `d_student_t`
+    P2(q) = √((γ−1)/π) Γ(γ−½)/(Γ(γ) α) (1 + q²/((γ−1)α²))^{½−γ}. With b = μ/(α√(γ−1)) and x = 1/(1 + b²):
+
+        Λ = (γ − 1) Γ(γ − ½) / (√π Γ(γ) (2γ − 3)) · x^{γ−3/2} / b  −  ½ I_x(γ − 1, ½),
+
+    I_x the regularised incomplete beta function. This is Ribardière et al. 2017's Eq. 13 with their S1
+    (Eq. 14) and the integral S2 (Eq. 15) evaluated exactly instead of by their fitted rational approximation
+    (Eqs. 22–23, which BBM include/ndf/studentt.h uses). Λ = 0 at normal incidence, +inf at the horizon
+    (|cos θ| < 1e-150); uses |cos θ|."""
+    c = jnp.abs(jnp.asarray(cos_t))
+    s = jnp.sqrt(_sin2(c))
+    ok = (c > _TINY_COS) & (s > 0)
+    cs = jnp.where(ok, c, 1.0)
+    ss = jnp.where(ok, s, 1.0)
+    q = (gamma - 1.0) * alpha * alpha * ss * ss
+    x = q / (cs * cs + q)
+    b = cs / (ss * alpha * jnp.sqrt(gamma - 1.0))
+    log_a = jnp.log(gamma - 1.0) + _gammaln(gamma - 0.5) - _gammaln(gamma)
+    log_a = log_a - 0.5 * jnp.log(jnp.pi) - jnp.log(2.0 * gamma - 3.0)
+    first = jnp.exp(log_a + (gamma - 1.5) * jnp.log(x)) / b
+    lam = jnp.maximum(first - 0.5 * _betainc_half(gamma - 1.0, x), 0.0)
+    return jnp.where(ok, lam, jnp.where(c > _TINY_COS, 0.0, jnp.inf))
+
+
+# --------------------------------------------------------------- radial Smith Λ by quadrature (EPD, SGD)
+
+_RAD_N = 256
+_RK = jnp.arange(1, _RAD_N + 1, dtype=jnp.float64)
+
+
+def _lambda_radial(cos_t, log_p22, r_max):
+    """Smith Λ of an isotropic slope density P22(r) (r = tan θm, ∫ P22 d²slope = 1), by a fixed 256-point
+    trapezoidal rule — the same integral as `lambda_gtr_numeric`:
+
+        Λ = (2/μ) ∫_μ^∞ P22(r) r (√(r² − μ²) − μ arccos(μ/r)) dr
+          = 2 μ² ∫₀^T P22(μ cosh τ) cosh τ sinh τ (sinh τ − gd τ) dτ,      μ = cot θ,
+
+    `log_p22(log r)` gives log P22 (broadcasting against cos_t[..., None]), and T = acosh(max(1, r_max/μ)),
+    r_max the slope beyond which P22 r³ is negligible (< e^{-60} relative), so that the rule covers the whole
+    support at uniform step T/256. The integrand is analytic in τ, which makes the rule converge
+    geometrically; accuracy is tested against adaptive quadrature (tests/test_models_post_ngan.py).
+    Λ = 0 at normal incidence, +inf at the horizon (|cos θ| < 1e-150); uses |cos θ|."""
+    c0 = jnp.abs(jnp.asarray(cos_t))
+    m = c0 > _TINY_COS
+    c = jnp.where(m, c0, 0.5)
+    s2 = _sin2(c)
+    sz = s2 > 0
+    s = jnp.sqrt(jnp.where(sz, s2, 1.0))
+    log_mu = jnp.log(c) - jnp.log(s)
+    ratio_max = jnp.exp(jnp.log(r_max) - log_mu)
+    T = jax.lax.stop_gradient(jnp.maximum(jnp.arccosh(jnp.maximum(1.0, ratio_max)), 1e-2))
+    h = T / _RAD_N
+    tau = h[..., None] * _RK
+    log_ch = tau + jnp.log1p(jnp.exp(-2.0 * tau)) - _LN2
+    log_sh = tau + jnp.log(-jnp.expm1(-2.0 * tau)) - _LN2
+    inv_sh = 2.0 * jnp.exp(-tau) / -jnp.expm1(-2.0 * tau)
+    ratio = 1.0 - jnp.arctan2(1.0, inv_sh) * inv_sh  # (sinh τ − gd τ)/sinh τ
+    log_r = log_mu[..., None] + log_ch
+    terms = jnp.exp(log_p22(log_r) + log_ch + 2.0 * log_sh + jnp.log(ratio))
+    lam = 2.0 * jnp.exp(2.0 * log_mu) * h * jnp.sum(terms, axis=-1)
+    lam = jnp.where(sz, lam, 0.0)
+    return jnp.where(m, lam, jnp.inf)
+
+
+# ------------------------------------------------------------- exponential power (Holzschuch & Pacanowski)
+
+
+def epd_norm(beta, p):
+    """Normalisation of the EPD: p / (π Γ(1/p) β²) (Holzschuch & Pacanowski 2017, Eqs. 34–35)."""
+    return jnp.exp(jnp.log(p) - jnp.log(jnp.pi) - _gammaln(1.0 / p) - 2.0 * jnp.log(beta))
+
+
+def d_epd(cos_h, beta, p, tan2=None):
+    """Exponential power distribution of slopes (Holzschuch & Pacanowski 2017, "A two-scale microfacet
+    reflectance model combining reflection and diffraction", ToG 36(4), Eqs. 34–35; BBM include/ndf/epd.h):
+
+        D = p / (π Γ(1/p) β²) · exp(−(tan²θh / β²)^p) / cos⁴θh,
+
+    normalised for every p > 0 (p = 1 is Beckmann with α = β). β is the roughness, p the kurtosis.
+    `tan2` (optional, same shape as cos_h): tan²θh computed from the half vector's components,
+    (hx² + hy²)/hz² — for p < 1 the slope of t^p at t = 0 is infinite, and tan²θh = (1 − cos²θh)/cos²θh from
+    a cosine rounded to 1 − 1e-16 would put a relative error of ~1e-7 on D at the peak."""
+    cos_h = jnp.asarray(cos_h)
+    m, c = _pos(cos_h)
+    t2 = _sin2(c) / (c * c) if tan2 is None else jnp.where(m, tan2, 0.0)
+    w = safe_pow(t2 / (beta * beta), p)
+    e = -w - 4.0 * jnp.log(c)
+    live = m & (e > -745.0)
+    es = jnp.where(live, e, 0.0)
+    return jnp.where(live, epd_norm(beta, p) * jnp.exp(es), 0.0)
+
+
+def lambda_epd(cos_t, beta, p):
+    """Smith Λ of the EPD, by `_lambda_radial` with P22(r) = p/(π Γ(1/p) β²) exp(−(r/β)^{2p}) and
+    r_max = β·60^{1/(2p)}. There is no closed form (Holzschuch & Pacanowski 2017 tabulate G1, which BBM
+    include/ndf/epd.h interpolates); this is the exact Smith Λ of Heitz 2014, Eq. 72, to quadrature accuracy."""
+    beta = jnp.asarray(beta)[..., None]
+    pp = jnp.asarray(p)[..., None]
+    log_norm = jnp.log(epd_norm(beta, pp))
+
+    def log_p22(log_r):
+        return log_norm - jnp.exp(2.0 * pp * (log_r - jnp.log(beta)))
+
+    r_max = beta[..., 0] * jnp.exp(jnp.log(60.0) / (2.0 * pp[..., 0]))
+    return _lambda_radial(cos_t, log_p22, r_max)
+
+
+# ------------------------------------------------------------------ shifted gamma (Bagher et al. 2012)
+
+
+def _upper_gamma_off_zero(a, x):
+    """Γ(a, x) for a ∈ (−1, ∞) \\ {0}: Q(a, x) Γ(a) for a > 0, and for a < 0 the recurrence
+    Γ(a, x) = (Γ(a + 1, x) − x^a e^{−x}) / a (DLMF 8.8.2)."""
+    pos = a > 0
+    ap = jnp.where(pos, a, 1.0)
+    an = jnp.where(pos, -0.5, a)
+    g_pos = _gammaincc(ap, x) * jnp.exp(_gammaln(ap))
+    g1 = _gammaincc(an + 1.0, x) * jnp.exp(_gammaln(an + 1.0))
+    g_neg = (g1 - jnp.exp(an * jnp.log(x) - x)) / an
+    return jnp.where(pos, g_pos, g_neg)
+
+
+_EULER_GAMMA = 0.5772156649015329
+# ζ(k)/k for k = 2..24: ln Γ(1 + a) = −γ a + Σ_{k≥2} (−1)^k ζ(k) a^k / k for |a| < 1 (Abramowitz & Stegun 6.1.33)
+_ZETA_OVER_K = tuple(float(_scipy_zeta(k)) / k for k in range(2, 25))
+_SMALL_A = 0.05
+_SERIES_N = 30
+
+
+def _upper_gamma_small_a(a, x):
+    """Γ(a, x) for |a| < 0.05 and 0 < x ≤ 1, smooth through a = 0 (where it is E1(x)):
+
+        Γ(a, x) = (Γ(1 + a) − 1)/a − (x^a − 1)/a − x^a Σ_{n≥1} (−x)^n / (n! (a + n))
+
+    (Γ(a) − γ(a, x) with the series of γ(a, x), DLMF 8.7.1, and Γ(a) = Γ(1 + a)/a). The two 0/0 ratios are
+    written as expm1(t)/t · t/a, with ln Γ(1 + a)/a from its Taylor series (A&S 6.1.33), so nothing cancels."""
+    lg_a = jnp.full_like(a, -_EULER_GAMMA)  # ln Γ(1 + a) / a
+    term = a  # (−1)^k a^{k−1} at k = 2
+    for zk in _ZETA_OVER_K:
+        lg_a = lg_a + term * zk
+        term = -term * a
+    lx = jnp.log(x)
+    part1 = _expm1_over_x(a * lg_a) * lg_a
+    part2 = _expm1_over_x(a * lx) * lx
+    series = 0.0
+    fact = 1.0
+    for n in range(1, _SERIES_N + 1):
+        fact = fact * n
+        series = series + (-x) ** n / (fact * (a + n))
+    return part1 - part2 - jnp.exp(a * lx) * series
+
+
+def _log_upper_gamma(a, x):
+    """log Γ(a, x) (upper incomplete gamma) for 0 < x ≤ 1 and a > −1, differentiable in a and x:
+    `_upper_gamma_small_a` for |a| < 0.05 (no cancellation at a = 0), else `_upper_gamma_off_zero`.
+    Tested against adaptive quadrature (tests/test_models_post_ngan.py)."""
+    near = jnp.abs(a) < _SMALL_A
+    af = jnp.where(near, 0.5, a)
+    an = jnp.where(near, a, 0.0)
+    return jnp.log(jnp.where(near, _upper_gamma_small_a(an, x), _upper_gamma_off_zero(af, x)))
+
+
+def sgd_norm(alpha, p):
+    """Normalisation K of the shifted gamma distribution: K = 1 / (α Γ(1 − p, α)), Γ the upper incomplete gamma
+    function — ∫ D cos θh dω = K α Γ(1 − p, α) for the D of `d_sgd` (substitute u = α + tan²θh/α). Bagher et
+    al. 2012 (§4) normalise D by K; the K of their published fits (../shared/data/published_fits/bagher_sgd.fit)
+    equals this to the precision printed (tested)."""
+    return jnp.exp(-jnp.log(alpha) - _log_upper_gamma(1.0 - p, alpha))
+
+
+def d_sgd(cos_h, alpha, p):
+    """Shifted gamma distribution (Bagher, Soler, Holzschuch 2012, "Accurate fitting of measured reflectances
+    using a Shifted Gamma micro-facet distribution", CGF 31(4), §4; BBM include/ndf/sgd.h):
+
+        D = K P22(tan²θh) / (π cos⁴θh),   P22(t) = exp(−(α + t/α)) / (α + t/α)^p,   K = `sgd_norm`(α, p),
+
+    normalised (∫ D cos θh dω = 1) for α > 0 and any p (the tail is exponential)."""
+    cos_h = jnp.asarray(cos_h)
+    m, c = _pos(cos_h)
+    u = alpha + _sin2(c) / (c * c * alpha)
+    e = -u - p * jnp.log(u) - 4.0 * jnp.log(c)
+    live = m & (e > -745.0)
+    es = jnp.where(live, e, 0.0)
+    return jnp.where(live, sgd_norm(alpha, p) / jnp.pi * jnp.exp(es), 0.0)
+
+
+def lambda_sgd(cos_t, alpha, p):
+    """Exact Smith Λ of the SGD by `_lambda_radial` with P22(r) = (K/π) e^{−u} u^{−p}, u = α + r²/α, and
+    r_max = √(α (α + 80 + 2|p|)). Bagher et al. 2012 do not give Λ in closed form (their model uses a fitted
+    G1, see `brdffit.models.sgd`); this is the Smith Λ of Heitz 2014, Eq. 72, to quadrature accuracy."""
+    alpha = jnp.asarray(alpha)[..., None]
+    pp = jnp.asarray(p)[..., None]
+    log_k = jnp.log(sgd_norm(alpha, pp) / jnp.pi)
+
+    def log_p22(log_r):
+        u = alpha + jnp.exp(2.0 * log_r) / alpha
+        return log_k - u - pp * jnp.log(u)
+
+    r_max = jnp.sqrt(alpha[..., 0] * (alpha[..., 0] + 80.0 + 2.0 * jnp.abs(pp[..., 0])))
+    return _lambda_radial(cos_t, log_p22, r_max)
+
+
+# name -> (D, Λ) and the shape-parameter names, as `brdffit.terms.ndf.NDFS` / `NDF_PARAMS` (the microfacet family
+# merges both tables)
+NDFS = {"student-t": (d_student_t, lambda_student_t)}
+NDF_PARAMS = {"student-t": ("alpha", "gamma")}
