@@ -428,7 +428,11 @@ REC_CFG = FitConfig(full_stride=(1, 3, 6), coarse_stride=(2, 6, 12))
 # the Student-t Λ (incomplete beta, finite-difference γ tangent) and the EPD Λ (256-node rule) cost ~10× a
 # closed-form Λ per bin: their recovery runs on a sparser set
 SPARSE_CFG = FitConfig(full_stride=(2, 4, 8), coarse_stride=(3, 8, 16))
-CFG = {"ward-gmd": REC_CFG, "student-t": SPARSE_CFG, "epd": SPARSE_CFG, "sgd": REC_CFG}
+# EPD: the conductor Fresnel's (η, k) give the cost local minima that the default 48-point start grid (≈ 2.6
+# points per axis in 4-D) misses (one of 3 seeds stopped at k = 20 with error 3e-3 of the RMS); a denser grid
+# with more LM starts finds the global one. (A model-specific start in the fit space is the lead's to add.)
+EPD_CFG = FitConfig(full_stride=(2, 6, 12), coarse_stride=(4, 12, 24), grid_points=256, n_starts=6)
+CFG = {"ward-gmd": REC_CFG, "student-t": SPARSE_CFG, "epd": EPD_CFG, "sgd": REC_CFG}
 REC_RANGES = {
     "ward-gmd": {"alpha": (0.03, 0.5)},
     "student-t": {"alpha": (0.05, 0.5), "gamma": (1.7, 6.0), "eta": (1.2, 3.0)},
