@@ -104,9 +104,10 @@ def test_load_published_reports_unmapped(published_dir):
     assert len(pub) == 7 * 86 + 2 * 100  # Ngan's and Löw's E1 fits (both made with the Ngan metric)
     assert pub[("gold-metallic-paint", "ward")]["alpha"] > 0
     assert len(pub.by_metric["low-e2"]) == 4 * 100  # Löw's E2 fits
-    assert len(pub.unmapped) == 100  # the Bagher file: reported, not an error
-    assert {f.model for f in pub.unmapped} == {"Bagher"}
-    bagher = next(f for f in pub.unmapped if f.model == "Bagher")
+    assert len(pub.by_metric[None]) == 100  # Bagher's fits (model `sgd`): the metric is not stated
+    assert all(k[1] == "sgd" for k in pub.by_metric[None])
+    assert not pub.unmapped  # every class of the shared files has a model now
+    bagher = parse_fit_file(published_dir / "bagher_sgd.fit")[0]
     assert len(bagher.fields["eta"]) == 2 and len(bagher.fields["eta"][0]) == 3  # nested lists parse
     assert isinstance(bagher.fields["c"][0], float)
 

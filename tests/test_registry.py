@@ -42,6 +42,9 @@ MODELS = registered()
 FITTABLE = fittable()
 THETA_I = np.radians([0.0, 30.0, 60.0, 80.0, 89.0])
 RECOVERY_CFG = FitConfig(full_stride=(1, 2, 2), coarse_stride=(1, 4, 8))
+# models whose lobe costs ≥ 5× a closed-form one per bin (`Model.eval_cost`: He's series, a numerical Λ) are
+# recovered on a sparser set, which tests the fitter just as well
+SPARSE_RECOVERY_CFG = FitConfig(full_stride=(2, 4, 8), coarse_stride=(3, 8, 16))
 
 
 def _seed(name: str) -> int:
@@ -128,12 +131,13 @@ def check_white_furnace(model):
 def check_recovery(model, seeds=3):
     """Noise-free data from the model at random identifiable params: the fit's error < 1e-6 of the data's RMS,
     converged, and the fit coordinates' model params back to 1e-3 relative."""
-    full, coarse = measurement_set(RECOVERY_CFG.full_stride), measurement_set(RECOVERY_CFG.coarse_stride)
+    cfg = SPARSE_RECOVERY_CFG if model.eval_cost >= 5 else RECOVERY_CFG
+    full, coarse = measurement_set(cfg.full_stride), measurement_set(cfg.coarse_stride)
     rng = np.random.default_rng(_seed(model.name))
     truths = [draw_identifiable(model, rng) for _ in range(seeds)]
     data_f = np.stack([np.asarray(model.eval(model.params_from(t), full.wi, full.wo)) for t in truths])
     data_c = np.stack([np.asarray(model.eval(model.params_from(t), coarse.wi, coarse.wo)) for t in truths])
-    rows = fit_arrays(model.name, data_c, data_f, coarse, full, RECOVERY_CFG)
+    rows = fit_arrays(model.name, data_c, data_f, coarse, full, cfg)
     space = model.fit_space()
     listed = {name for name, _, _ in space.identifiable}
     checked = {

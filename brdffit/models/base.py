@@ -40,7 +40,9 @@ class Model:
     fitted set). `reference` is the paper (authors, year, title, equations). `tags` classify the model
     ("report": in the report's default set besides the fitted ones). `counterparts` name the models the report
     compares it with: ("mirror", M) — the same lobe about the mirror direction instead of the half vector (Ngan
-    et al. 2005, §5.2); ("one-lobe", M) — the one-lobe model of which this is the two-lobe extension."""
+    et al. 2005, §5.2); ("one-lobe", M) — the one-lobe model of which this is the two-lobe extension.
+    `eval_cost` is the evaluation cost per bin relative to a closed-form lobe (GGX = 1), e.g. ~10 for a
+    numerical Smith Λ; tests use it to keep expensive models on sparser sets."""
 
     name: str
     params: tuple[Param, ...]
@@ -54,6 +56,7 @@ class Model:
     sampling_roughness: Callable[[dict], float] | None = None
     furnace_params: tuple[tuple[str, float], ...] = ()
     counterparts: tuple[tuple[str, str], ...] = ()
+    eval_cost: float = 1.0
 
     def eval(self, params, wi, wo):
         return self.eval_fn(params, wi, wo)

@@ -461,5 +461,6 @@ else:
         linear_model(
             "he", SHAPE_PARAMS, lobe, SUMMARY, reciprocal=True, energy_conserving=False, rgb_lobe=True, space=SPACE,
             fitted=True,
+            eval_cost=20.0,
         )
     )
