@@ -7,7 +7,7 @@ the cos θi factor, and 0 when either direction is below the horizon.
 Importing brdffit changes no global state: fitting and metrics run in float64, which their entry points (and
 the command line) switch on with `enable_x64()` (brdffit.precision).
 
-The public API:
+The public API (also as `brdffit.get_model`, `brdffit.load_materials`, `brdffit.fit_material`, ...):
 
 - `brdffit.models`: `get_model(name)`, `REGISTRY`, `Param`, `linear_model`, `register` (docs/models.md);
 - `brdffit.data.load_materials(spec)`: MERL .binary, NBRDF .h5, directories, `synthetic:NAME` (docs/formats.md);
@@ -19,4 +19,26 @@ The public API:
 from brdffit._version import __version__  # single source: brdffit/_version.py
 from brdffit.precision import enable_x64, x64_enabled
 
-__all__ = ["__version__", "enable_x64", "x64_enabled"]
+#: The public API, imported on first use (PEP 562) so that `import brdffit` stays light.
+_LAZY = {
+    "get_model": "brdffit.models",
+    "REGISTRY": "brdffit.models",
+    "load_materials": "brdffit.data.sources",
+    "FitConfig": "brdffit.fit",
+    "fit_material": "brdffit.fit",
+    "fit_materials": "brdffit.fit",
+    "measurement_set": "brdffit.measure",
+    "ngan_error": "brdffit.metrics",
+    "low_e2": "brdffit.metrics",
+    "build_report": "brdffit.report",
+}
+
+__all__ = ["__version__", "enable_x64", "x64_enabled", *_LAZY]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'brdffit' has no attribute {name!r}")

@@ -187,7 +187,8 @@ def test_no_module_over_500_lines():
 
 
 def test_import_changes_no_global_state():
-    """`import brdffit` (and its main packages) leaves JAX in float32 and matplotlib's backend alone."""
+    """`import brdffit` (and its main packages) leaves JAX in float32 and matplotlib's backend alone, and makes
+    no JAX array at import (one made then would keep float32 after `enable_x64()`: JAX warns, here an error)."""
     import subprocess
     import sys
 
@@ -196,5 +197,8 @@ def test_import_changes_no_global_state():
         "import brdffit, brdffit.models, brdffit.fit, brdffit.report, brdffit.plots, brdffit.render, brdffit.export\n"
         "print(jax.config.jax_enable_x64, matplotlib.get_backend())"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    argv = [sys.executable, "-W", "error:Explicitly requested dtype:UserWarning", "-c", code]
+    res = subprocess.run(argv, capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    out = res.stdout.split()
     assert out == ["False", "svg"], out

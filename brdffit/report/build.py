@@ -71,15 +71,21 @@ def report_config():
     return FitConfig()
 
 
-def model_configs(quick: bool = False) -> dict:
-    """Per-model overrides of the report's fit config. He's lobe costs ~30× a GGX evaluation (a series per
-    bin), so it is polished on every other θd and φd bin (227k of the 910k bins, the same sets its recovery
-    test uses); its error, like every fit's, is then recomputed on the standard set (`Table.ngan`)."""
+#: A model whose lobe costs this many times a closed-form one per bin (`Model.eval_cost`: He's series) is
+#: polished on every other θd and φd bin (227k of the 910k bins) in the report; its error, like every fit's
+#: made on a subset, is then recomputed on the standard set (`scoring.evaluate`).
+EXPENSIVE = 5.0
+
+
+def model_configs(models, quick: bool = False) -> dict:
+    """Per-model overrides of the report's fit config: the expensive models' subset polish (`EXPENSIVE`)."""
     from brdffit.fit import FitConfig
+    from brdffit.models import get_model
 
     if quick:
         return {}
-    return {"he": FitConfig(full_stride=(1, 2, 2), coarse_stride=(1, 4, 8))}
+    subset = FitConfig(full_stride=(1, 2, 2), coarse_stride=(1, 4, 8))
+    return {m: subset for m in models if get_model(m).eval_cost >= EXPENSIVE}
 
 
 def quick_config():
@@ -227,7 +233,7 @@ def build_report(
     seeded = _seed_results(out_jsonl, results, materials, models, stream)
     t0 = time.perf_counter()
     written = run_fits(specs, models, out_jsonl, resume=True, config=config, stream=stream,
-                       model_configs=model_configs(quick))
+                       model_configs=model_configs(models, quick))
     t_fit = time.perf_counter() - t0
     table = _load_table(out_jsonl, materials, models)
     missing = [(m, k) for m in table.materials for k in models if (m, k) not in table.records]
@@ -262,7 +268,7 @@ def build_report(
     wall = time.perf_counter() - t_start
     timing = {"fit": t_fit, "eval": t_eval, "figures": t_fig, "render": t_render, "wall": wall,
               "new_fits": len(written), "seeded": seeded, "config": config,
-              "model_configs": model_configs(quick),
+              "model_configs": model_configs(models, quick),
               "cpu": time.process_time() - cpu_start, "load": load_start}
     pair = two_lobe_pair(table)
     content = ReportContent(

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jax.scipy.special import betainc as _betainc
 from jax.scipy.special import gammaincc as _gammaincc
 from jax.scipy.special import gammaln as _gammaln
@@ -94,7 +95,7 @@ def lambda_student_t(cos_t, alpha, gamma):
 # --------------------------------------------------------------- radial Smith Λ by quadrature (EPD, SGD)
 
 _RAD_N = 256
-_RK = jnp.arange(1, _RAD_N + 1, dtype=jnp.float64)
+_RK = np.arange(1, _RAD_N + 1, dtype=np.float64)  # numpy: takes the float width of the trace it enters
 
 
 def _lambda_radial(cos_t, log_p22, r_max):
