@@ -169,7 +169,10 @@ def test_mapping_errors_name_the_line():
     with pytest.raises(DataError, match=r"roughness is \[1\.0, 2\.0, 3\.0\]; expected a number"):
         to_registry(fit)
     (fit,) = parse_fit_text("m = Bagher(c = 1)\n", "f.fit")
-    assert to_registry(fit) is None
+    with pytest.raises(DataError, match=r"f\.fit:1: Bagher lacks .*; expected fields albedo"):
+        to_registry(fit)
+    (fit,) = parse_fit_text("m = SomeOtherModel(c = 1)\n", "f.fit")
+    assert to_registry(fit) is None  # a class without a model: reported as unmapped by load_published
 
 
 def test_bad_directories(tmp_path):
