@@ -16,6 +16,7 @@ from brdffit.cli.main import main
 from brdffit.data import merl
 from brdffit.export import export_results, file_name
 from brdffit.measure import measurement_set
+from brdffit.merl_grid import bin_centre_directions
 from brdffit.models import get_model
 
 QUICK = measurement_set((2, 3, 6))  # max_rel_dev on a strided set where the standard one is not needed
@@ -193,7 +194,8 @@ def test_merl_export_reads_back_as_the_model(tmp_path):
     assert e["exact"] and e["max_rel_dev"] < 1e-12
     table = merl.read_merl(tmp_path / e["file"])
     m = get_model(rec["model"])
-    wi, wo, ok = merl._grid_directions()
+    wi, wo = bin_centre_directions()
+    ok = (wi[:, 2] > 0) & (wo[:, 2] > 0)
     f = np.asarray(m.eval(m.params_from(rec["params"]), jnp.asarray(wi), jnp.asarray(wo))).T.reshape(merl.SHAPE)
     v = table.values
     good = ok.reshape(merl.SHAPE[1:])
@@ -219,7 +221,8 @@ def test_convert_nbrdf(tmp_path, nbrdf_dir):
     out = tmp_path / "n.binary"
     assert main(["convert", str(src), str(out)]) == 0
     table = merl.read_merl(out)
-    wi, wo, ok = merl._grid_directions()
+    wi, wo = bin_centre_directions()
+    ok = (wi[:, 2] > 0) & (wo[:, 2] > 0)
     sel = np.flatnonzero(ok)[::997]
     f = np.asarray(nbrdf_eval(read_nbrdf(src), jnp.asarray(wi[sel]), jnp.asarray(wo[sel])))
     np.testing.assert_allclose(table.values.reshape(3, -1).T[sel], f, rtol=1e-12)
