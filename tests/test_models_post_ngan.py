@@ -394,3 +394,12 @@ def test_bagher_published_params_on_an_nbrdf(nbrdf_dir, published_dir):
     err = float(metrics.ngan_error(pred, jnp.asarray(data), mset))
     zero = float(metrics.ngan_error(jnp.zeros_like(pred), jnp.asarray(data), mset))
     assert np.isfinite(err) and 0 < err < 0.5 * zero, (err, zero)
+
+
+def test_zeta_series_matches_scipy():
+    from scipy.special import zeta
+
+    from brdffit.terms.ndf_after_ngan import _zeta
+
+    for k in range(2, 25):
+        assert abs(_zeta(k) / zeta(k) - 1) < 1e-15, k

@@ -15,7 +15,6 @@ import numpy as np
 from jax.scipy.special import betainc as _betainc
 from jax.scipy.special import gammaincc as _gammaincc
 from jax.scipy.special import gammaln as _gammaln
-from scipy.special import zeta as _scipy_zeta
 
 from brdffit.terms.ndf import _LN2, _TINY_COS, _expm1_over_x, _pos, _sin2, safe_pow
 
@@ -192,7 +191,19 @@ def _upper_gamma_off_zero(a, x):
 
 _EULER_GAMMA = 0.5772156649015329
 # ζ(k)/k for k = 2..24: ln Γ(1 + a) = −γ a + Σ_{k≥2} (−1)^k ζ(k) a^k / k for |a| < 1 (Abramowitz & Stegun 6.1.33)
-_ZETA_OVER_K = tuple(float(_scipy_zeta(k)) / k for k in range(2, 25))
+
+
+def _zeta(k: int, n: int = 1000) -> float:
+    """Riemann ζ(k), k ≥ 2: Σ_{m < n} m^−k plus the Euler–Maclaurin tail Σ_{m ≥ n} ≈ n^{1−k}/(k−1) + n^−k/2
+    + k n^{−k−1}/12 − k(k+1)(k+2) n^{−k−3}/720 (Abramowitz & Stegun 23.1.30), exact to rounding for n = 1000
+    (tests/test_models_post_ngan.py compares it with scipy)."""
+    m = np.arange(n - 1, 0, -1, dtype=np.float64)  # small terms first
+    tail = n ** (1.0 - k) / (k - 1) + 0.5 * n ** (-k) + k * n ** (-k - 1.0) / 12 - k * (k + 1) * (k + 2) * n ** (
+        -k - 3.0) / 720
+    return float(np.sum(m ** (-float(k))) + tail)
+
+
+_ZETA_OVER_K = tuple(_zeta(k) / k for k in range(2, 25))
 _SMALL_A = 0.05
 _SERIES_N = 30
 
