@@ -115,7 +115,9 @@ def albedos(model, configs, n=14):
     wts = np.stack([n[1] for n in nodes])
     wi = np.stack([np.broadcast_to([np.sin(t), 0.0, np.cos(t)], wo.shape[1:]) for _, t, _ in configs])
     P = {k: jnp.stack([jnp.asarray(c[0][k]) for c in configs]) for k in configs[0][0]}
-    f = jax.jit(jax.vmap(model.eval))(P, jnp.asarray(wi), jnp.asarray(wo))
+    # one configuration at a time (lax.map): a numerical Λ (EPD's 256-node rule) over every node of every
+    # configuration at once would need ~100 GB
+    f = jax.jit(lambda P, a, b: jax.lax.map(lambda x: model.eval(*x), (P, a, b)))(P, jnp.asarray(wi), jnp.asarray(wo))
     return np.sum(np.asarray(f)[..., 0] * wts, axis=-1)
 
 

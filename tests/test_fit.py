@@ -164,6 +164,8 @@ def test_low_e2_objective_refines_from_ngan_optimum():
 SHARD_SCRIPT = textwrap.dedent(
     """
     import json, jax, numpy as np
+    import brdffit
+    brdffit.enable_x64()  # before any array: the fitter runs in float64 (fit_arrays refuses otherwise)
     from brdffit.fit import FitConfig, fit_arrays
     from brdffit.measure import measurement_set
     from brdffit.models import get_model

@@ -303,6 +303,8 @@ def test_published_fits_score_plausibly_on_an_nbrdf(published_dir, nbrdf_dir):
     data = nbrdf_material(nbrdf_dir / "gold-metallic-paint.h5").sample(mset)
     seen = 0
     for metric, table in pub.by_metric.items():
+        if metric is None:  # Bagher's fits: the metric is not stated (test_models_post_ngan scores them)
+            continue
         score = metrics.METRICS[metric]
         black = float(score(jnp.zeros_like(data), data, mset))
         for (mat, name), params in table.items():

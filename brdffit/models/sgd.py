@@ -36,6 +36,7 @@ from brdffit.geometry import dot, half_vector
 from brdffit.models.base import linear_model
 from brdffit.models.param import Param
 from brdffit.models.registry import register
+from brdffit.models.space import FitSpace
 from brdffit.terms import ndf_after_ngan as nd
 
 PARAMS = (
@@ -95,5 +96,12 @@ SGD = register(
         "fitted G1 and modified Schlick F, per-channel shape params (BBM bagher.h).",
         rgb_lobe=True,
         tags=("post-ngan",),
+        space=FitSpace(
+            PARAMS,
+            identifiable=(
+                ("alpha", 0.01, 0.3), ("p", 0.2, 1.2), ("F0", 0.5, 1.5), ("F1", 0.0, 0.5), ("Lambda", 0.5, 3.0),
+                ("c", 0.01, 1.0), ("k", 2.0, 10.0), ("theta0", 0.0, 0.8),
+            ),
+        ),
     )
 )
