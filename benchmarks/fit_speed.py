@@ -220,7 +220,9 @@ def main(argv=None) -> int:
 
     import jax
 
-    import brdffit  # noqa: F401  (float64)
+    import brdffit
+
+    brdffit.enable_x64()  # the fitter and the metric run in float64
     from brdffit.data.sources import load_materials
     from brdffit.fit import FitConfig, fit_sampled, sample_materials
     from brdffit.measure import measurement_set

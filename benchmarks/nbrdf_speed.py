@@ -14,13 +14,14 @@ from pathlib import Path
 
 import jax
 
-import brdffit  # noqa: F401  (float64)
+import brdffit
 from brdffit.data import shared_data_dir
 from brdffit.data.nbrdf import nbrdf_eval, read_nbrdf
 from brdffit.measure import standard_set
 
 
 def main(argv=None) -> int:
+    brdffit.enable_x64()  # the NBRDF evaluation is timed in float64, as the fitter uses it
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("h5", nargs="?", help="NBRDF .h5 (default: gold-metallic-paint from the shared data)")
     ap.add_argument("--repeat", type=int, default=10)

@@ -17,6 +17,7 @@ from pathlib import Path
 import jax
 import numpy as np
 
+import brdffit
 from brdffit import metrics
 from brdffit.data.published import load_published
 from brdffit.data.sources import load_materials
@@ -36,6 +37,7 @@ def published_error(model_name, params, data, mset):
 
 
 def main(argv=None):
+    brdffit.enable_x64()  # fits and metrics in float64
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--materials", default=None, help="comma-separated names (default: all with a published fit)")
     ap.add_argument("--models", default=",".join(NGAN))

@@ -35,7 +35,7 @@ FOV = 30.0
 
 
 def brdffit_render(size: int, spp: int, repeat: int):
-    import brdffit  # noqa: F401  (x64 config; rendering itself is float32)
+
     from brdffit.models.microfacet import make_microfacet
     from brdffit.render import environment
     from brdffit.render.camera import PerspectiveCamera
