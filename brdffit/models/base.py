@@ -20,11 +20,18 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import jax
 import jax.numpy as jnp
 
 from brdffit.geometry import above
 from brdffit.models.param import Param
 from brdffit.models.space import FitSpace
+
+
+def _float():
+    """JAX's float width now: float64 with x64 on (brdffit.precision), else float32 (rendering)."""
+    return jax.dtypes.canonicalize_dtype(jnp.float64)
+
 
 KD = Param("kd", 0.0, float("inf"), 0.2, rgb=True, doc="Lambertian albedo (f = kd/π; physically ≤ 1)")
 KS = Param("ks", 0.0, float("inf"), 0.1, rgb=True, doc="specular lobe scale")
@@ -72,15 +79,15 @@ class Model:
         raise KeyError(f"model {self.name!r} has no parameter {name!r} (has {', '.join(self.param_names)})")
 
     def defaults(self) -> dict:
-        """Default params as a dict of float64 arrays."""
-        return {p.name: jnp.full(p.shape, p.default, dtype=jnp.float64) for p in self.params}
+        """Default params as a dict of arrays (float64 where JAX has x64 on, as for fitting; else float32)."""
+        return {p.name: jnp.full(p.shape, p.default, dtype=_float()) for p in self.params}
 
     def params_from(self, values: dict) -> dict:
         """Params from plain numbers/lists (e.g. a results.jsonl line); missing names take the default."""
         out = self.defaults()
         for k, v in values.items():
             p = self.param(k)
-            out[k] = jnp.broadcast_to(jnp.asarray(v, dtype=jnp.float64), p.shape)
+            out[k] = jnp.broadcast_to(jnp.asarray(v, dtype=_float()), p.shape)
         return out
 
 
