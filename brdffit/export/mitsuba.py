@@ -21,7 +21,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from brdffit.export.base import CannotExpress, Exported, rgb
-from brdffit.models.renderer import _frame
+from brdffit.models.microfacet import shading_frame
 from brdffit.terms import fresnel as fr
 from brdffit.terms import ndf as nd
 
@@ -46,7 +46,7 @@ def roughconductor_eval(distribution, alpha, eta, k, specular_reflectance):
     eta, k, r = (jnp.asarray(rgb(x)) for x in (eta, k, specular_reflectance))
 
     def f(wi, wo):
-        m, ci, co, h, hwi = _frame(wi, wo)
+        m, ci, co, h, hwi = shading_frame(wi, wo)
         if distribution == "ggx":
             d = nd.d_ggx(h[..., 2], alpha)
             g = 1.0 / ((1.0 + nd.lambda_ggx(ci, alpha)) * (1.0 + nd.lambda_ggx(co, alpha)))

@@ -26,7 +26,7 @@ import numpy as np
 
 from brdffit.export.base import CannotExpress, Exported, rgb
 from brdffit.export.mitsuba import diffuse_eval
-from brdffit.models.renderer import _frame
+from brdffit.models.microfacet import shading_frame
 from brdffit.terms import fresnel as fr
 from brdffit.terms import ndf as nd
 from brdffit.terms import shadowing as sh
@@ -37,7 +37,7 @@ ALPHA_MAX = 1.0  # MaterialX's reference shaders clamp α into [ε, 1]
 
 
 def _correlated(alpha, wi, wo):
-    m, ci, co, h, hwi = _frame(wi, wo)
+    m, ci, co, h, hwi = shading_frame(wi, wo)
     a = jnp.clip(alpha, 1e-6, ALPHA_MAX)
     g = sh.g2_height_correlated(nd.lambda_ggx(ci, a), nd.lambda_ggx(co, a))
     return m, jnp.where(m, nd.d_ggx(h[..., 2], a) * g / (4.0 * ci * co), 0.0), hwi

@@ -49,7 +49,7 @@ import jax.numpy as jnp
 
 from brdffit.geometry import dot
 from brdffit.models.base import linear_model, roughness_of, roughness_of_exponent
-from brdffit.models.microfacet import _frame as microfacet_frame
+from brdffit.models.microfacet import shading_frame
 from brdffit.models.param import Param
 from brdffit.models.registry import register
 from brdffit.terms import fresnel as fr
@@ -128,7 +128,7 @@ def low_microfacet_lobe(p, wi, wo):
     include/bsdfmodel/lowmicrofacet.h with `lowmicrofacetfit` of include/bsdfmodel/low.h, include/ndf/low.h):
     S(θh) G_vgroove F_cook(η, h·wi) / (π cos θi cos θo), S = (1 + B (1 − cos θh))^(−C) unnormalised
     (`brdffit.terms.ndf.abc_shape`). BBM evaluates F at ½(wi·h + wo·h), which equals h·wi."""
-    m, ci, co, h, hwi = microfacet_frame(wi, wo)
+    m, ci, co, h, hwi = shading_frame(wi, wo)
     s = nd.abc_shape(h[..., 2], p["B"], p["C"], sin2_h=_sin2_h(h))
     g = sh.g_vgroove(wi, wo, h)
     v = s * g * fr.cook(p["eta"], hwi) / (jnp.pi * ci * co)
@@ -161,7 +161,7 @@ def low_cook_torrance_lobe(p, wi, wo):
 
     tan²θh is taken as (h_x² + h_y²)/h_z² and the term as exp(−tan²θh/m² − 4 ln cos θh)/m², guarded so that
     it underflows to 0 (value and tangent) instead of 0/0 at grazing half vectors."""
-    m, ci, co, h, hwi = microfacet_frame(wi, wo)
+    m, ci, co, h, hwi = shading_frame(wi, wo)
     hz = jnp.where(h[..., 2] > 0, h[..., 2], 1.0)
     m2 = p["m"] ** 2
     e = -_sin2_h(h) / (hz * hz) / m2 - 4.0 * jnp.log(hz)
@@ -198,7 +198,7 @@ def low_ashikhmin_shirley_lobe(p, wi, wo):
 
     Energy conserving for ks ≤ 1: F_cook ≤ 1 for η ≥ 1, and with dωo = 4 (h·wi) dωh the albedo is
     ≤ ∫ (n + 1)/(2π) cos^n θh dωh = 1 (as for `ashikhmin-shirley`)."""
-    m, ci, co, h, _ = microfacet_frame(wi, wo)
+    m, ci, co, h, _ = shading_frame(wi, wo)
     hwi = jnp.where(m, dot(h, wi), 1.0)
     n = p["n"]
     cos_n = _cos_pow(h, n)

@@ -32,7 +32,7 @@ def _rgb(x):
     return jnp.broadcast_to(x[..., None], x.shape + (3,))
 
 
-def _frame(wi, wo):
+def shading_frame(wi, wo):
     """(mask, cos θi, cos θo, h, h·wi) with safe stand-ins (cos = 1, h = +z) where the pair is masked."""
     ci, co = wi[..., 2], wo[..., 2]
     m = (ci > 0) & (co > 0)
@@ -51,7 +51,7 @@ ALPHA = Param("alpha", 0.001, 1.5, 0.2, doc="microfacet roughness α (GGX/Beckma
 def cook_torrance_lobe(p, wi, wo):
     """D_Beckmann(m) · G_vgroove · F(f0, h·wi) / (π cos θi cos θo) (Cook & Torrance 1982 as in Ngan et al.
     2005 / docs/models.md; Beckmann D, Walter et al. 2007 Eq. 25; V-groove G; Schlick 1994 F)."""
-    m, ci, co, h, hwi = _frame(wi, wo)
+    m, ci, co, h, hwi = shading_frame(wi, wo)
     d = nd.d_beckmann(h[..., 2], p["m"])
     g = sh.g_vgroove(wi, wo, h)
     v = d * g * fr.schlick(p["f0"], hwi) / (jnp.pi * ci * co)
@@ -74,7 +74,7 @@ COOK_TORRANCE = register(
 
 def _smith_lobe(d_fn, lam_fn):
     def lobe(p, wi, wo):
-        m, ci, co, h, hwi = _frame(wi, wo)
+        m, ci, co, h, hwi = shading_frame(wi, wo)
         a = p["alpha"]
         g = sh.g2_height_correlated(lam_fn(ci, a), lam_fn(co, a))
         v = d_fn(h[..., 2], a) * g * fr.schlick(p["f0"], hwi) / (4.0 * ci * co)
@@ -222,7 +222,7 @@ def make_microfacet(ndf="ggx", shadowing="smith-correlated", fresnel="schlick", 
     params = _NDF_PARAMS[ndf] + _FRESNEL_PARAMS[fresnel] + (KS_SCALE,)
 
     def eval_fn(p, wi, wo):
-        m, ci, co, h, hwi = _frame(wi, wo)
+        m, ci, co, h, hwi = shading_frame(wi, wo)
         shape = tuple(p[k] for k in shape_names)
         d = d_fn(h[..., 2], *shape)
         if shadowing == "implicit":

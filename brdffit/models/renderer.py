@@ -32,8 +32,8 @@ from __future__ import annotations
 
 import jax.numpy as jnp
 
-from brdffit.geometry import dot, half_vector
 from brdffit.models.base import Model, linear_model, roughness_of
+from brdffit.models.microfacet import shading_frame
 from brdffit.models.param import Param
 from brdffit.models.registry import register
 from brdffit.models.space import FitSpace
@@ -53,19 +53,10 @@ MITSUBA_SHAPE = (
 )
 
 
-def _frame(wi, wo):
-    """(mask, cos θi, cos θo, h, wi·h) with safe stand-ins where a direction is below the horizon."""
-    ci, co = wi[..., 2], wo[..., 2]
-    m = (ci > 0) & (co > 0)
-    h = jnp.where(m[..., None], half_vector(wi, wo), jnp.array([0.0, 0.0, 1.0]))
-    hwi = jnp.where(m, jnp.clip(dot(h, wi), 0.0, 1.0), 1.0)
-    return m, jnp.where(m, ci, 1.0), jnp.where(m, co, 1.0), h, hwi
-
-
 def ggx_separable(alpha, wi, wo):
     """(mask, D_GGX G1(wi) G1(wo) / (4 cos θi cos θo), wi·h): the GGX lobe with separable Smith shadowing
     (Walter et al. 2007, Eqs. 20, 33, 34), shape (...), 0 where masked."""
-    m, ci, co, h, hwi = _frame(wi, wo)
+    m, ci, co, h, hwi = shading_frame(wi, wo)
     g = sh.g2_separable(nd.lambda_ggx(ci, alpha), nd.lambda_ggx(co, alpha))
     v = nd.d_ggx(h[..., 2], alpha) * g / (4.0 * ci * co)
     return m, jnp.where(m, v, 0.0), hwi
@@ -119,7 +110,7 @@ def gltf_pbr_eval(p, wi, wo):
     a = p["roughness"] ** 2
     m, spec, _ = ggx_separable(a, wi, wo)
     # App. B uses VdotH; for the reflection half vector wo·h = wi·h
-    _, _, _, h, hwo = _frame(wo, wi)
+    _, _, _, h, hwo = shading_frame(wo, wi)
     s5 = ((1.0 - hwo) ** 5)[..., None]
     c = p["base_color"]
     f0 = jnp.minimum(GLTF_DIELECTRIC_F0 * p["specular_color"], 1.0) * p["specular"]
