@@ -38,7 +38,9 @@ def registered(kind=None) -> list[str]:
 
 
 def fittable() -> list[str]:
-    return registered(LinearModel)
+    """The registered models the engine fits: every linear-in-albedo model and every plain model with a
+    fit space (brdffit.fit.direct)."""
+    return [n for n in registered() if REGISTRY[n].fittable]
 
 
 def box_params(model, u: float) -> dict:
@@ -71,10 +73,11 @@ def draw_identifiable(model: LinearModel, rng) -> dict:
         values[p.name] = jnp.asarray(v)
     shape = space.to_shape(values)
     out = {k: np.asarray(v).tolist() for k, v in shape.items()}
-    if model.diffuse:
-        out["kd"] = rng.uniform(0.02, 0.5, 3).tolist()
-    for a in model.lobe_albedos:
-        out[a.name] = rng.uniform(0.05, 1.0, 3).tolist()
+    if isinstance(model, LinearModel):
+        if model.diffuse:
+            out["kd"] = rng.uniform(0.02, 0.5, 3).tolist()
+        for a in model.lobe_albedos:
+            out[a.name] = rng.uniform(0.05, 1.0, 3).tolist()
     return space.canonical(out)
 
 

@@ -298,7 +298,8 @@ def test_models_json_lists_every_model_with_bounds_and_reference(capsys):
             assert p["rgb"] == prm.rgb and p["default"] == prm.default
             assert p["upper"] == ("inf" if prm.upper == float("inf") else prm.upper)
         assert m["summary"] == model.summary and m["reference"]
-        assert m["flags"]["fitted"] == model.fitted and m["kind"] in ("fitted", "linear", "eval")
+        assert m["flags"]["fitted"] == model.fitted and m["kind"] in ("fitted", "linear", "direct", "eval")
+        assert m["flags"]["fittable"] == model.fittable
     ward = next(m for m in data if m["name"] == "ward")
     assert "Ward 1992" in ward["reference"]
 

@@ -313,3 +313,16 @@ def test_render_hdr_writes_exr(tmp_path, capsys):
     hdr = image.read_exr(exr)
     assert hdr.shape == (8, 12, 3) and hdr.dtype == np.float32
     assert np.all(np.isfinite(hdr)) and hdr.mean() > 0
+
+
+def test_gltf_pbr_fit_from_the_cli_exports_exactly(tmp_path, capsys):
+    """The renderer-native glTF model end to end: `brdffit fit --model gltf-pbr` (fitted directly, every param
+    iterated: brdffit/fit/direct.py), then `brdffit export --format gltf` is exact."""
+    res = tmp_path / "r.jsonl"
+    assert main(["fit", "synthetic:gold", "--model", "gltf-pbr", "--quick", "--out", str(res)]) == 0
+    (rec,) = [json.loads(line) for line in res.read_text().splitlines()]
+    assert rec["model"] == "gltf-pbr" and np.isfinite(rec["error"]) and rec["error"] < 0.2
+    capsys.readouterr()
+    out = tmp_path / "out"
+    assert main(["export", str(res), "--format", "gltf", "--out", str(out)]) == 0
+    assert "gold_gltf-pbr.gltf: exact" in capsys.readouterr().out

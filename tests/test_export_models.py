@@ -152,14 +152,25 @@ def test_fit_mitsuba_roughconductor_recovers_its_own_params():
     assert abs(res.params["alpha"] - 0.2) < 0.01
 
 
-@pytest.mark.xfail(
-    reason="gltf-pbr has no linear albedo (every glTF parameter enters affinely): needs the engine to fit a "
-    "model with shape params only, incl. RGB ones (lead)",
-    strict=False,
-)
-def test_fit_gltf_pbr_recovers_its_own_params():
+@pytest.mark.parametrize("case", [1, 2])
+def test_fit_gltf_pbr_recovers_its_own_params(case):
+    """gltf-pbr has no linear albedo; the engine fits all nine coordinates directly (brdffit.fit.direct).
+    Case 2 (a metal/dielectric mix with a coloured specular) comes back parameter for parameter. Case 1 (a pure
+    metal, metallic = 1 on its bound) has exact twins: a dielectric whose clamped F0 = min(0.04·specular_color,
+    1)·specular reaches 1 in one channel has no diffuse term (1 − max F = 0) and a coloured Schlick lobe, so
+    the fit must reproduce the BRDF, not the params."""
     from brdffit.fit import FitConfig, fit_material
 
-    mat = _synthetic("gltf-pbr", GLTF_CASES[2], "g")
+    truth = GLTF_CASES[case]
+    mat = _synthetic("gltf-pbr", truth, "g")
     res = fit_material(mat, "gltf-pbr", FitConfig(full_stride=(2, 3, 6), coarse_stride=(3, 6, 12)))
-    assert abs(res.params["roughness"] - 0.7) < 0.01
+    assert res.error < 1e-6, res
+    m = get_model("gltf-pbr")
+    wi, wo = _pairs(N_PAIRS, 40 + case)
+    wi, wo = jnp.asarray(wi), jnp.asarray(wo)
+    want = np.asarray(m.eval(m.params_from(truth), wi, wo))
+    got = np.asarray(m.eval(m.params_from(res.params), wi, wo))
+    np.testing.assert_allclose(got, want, rtol=1e-3, atol=1e-4 * want.max())
+    if case == 2:
+        for n in truth:
+            np.testing.assert_allclose(res.params[n], truth[n], rtol=1e-3, atol=1e-5, err_msg=n)

@@ -136,7 +136,7 @@ def test_two_lobe_ggx_recovers_and_orders_lobes():
 
 
 def test_non_linear_model_is_refused():
-    with pytest.raises(FitError, match="not a kd"):
+    with pytest.raises(FitError, match="has no fit space"):
         fit_arrays("disney", np.zeros((1, SMALL_C.size, 3)), np.ones((1, SMALL.size, 3)), SMALL_C, SMALL, SMALL_CFG)
 
 

@@ -17,7 +17,7 @@ def _bound(x: float) -> str:
 def models_table() -> str:
     rows = []
     for name, m in REGISTRY.items():
-        kind = "fitted" if m.fitted else ("linear" if isinstance(m, LinearModel) else "eval")
+        kind = _kind(m)
         params = ", ".join(
             f"{p.name}{'[rgb]' if p.rgb else ''} ∈ [{_bound(p.lower)}, {_bound(p.upper)}]" for p in m.params
         )
@@ -30,16 +30,21 @@ def models_table() -> str:
             lines.append(f"{'':<{w0}}  {'':<6}  {summary}")
     lines.append("")
     lines.append(
-        "kinds: fitted = the fitted set of docs/models.md (kd/π + ks·lobe); linear = fittable, outside that set;"
+        "kinds: fitted = the fitted set of docs/models.md (kd/π + ks·lobe); linear = fittable (albedos by variable"
     )
     lines.append(
-        "       eval = evaluated, plotted and rendered. 'microfacet:NDF:G:F' names any microfacet combination."
+        "       projection), outside that set; direct = fittable, every param iterated (docs/fitting.md); eval ="
     )
+    lines.append("       evaluated, plotted and rendered. 'microfacet:NDF:G:F' names any microfacet combination.")
     return "\n".join(lines)
 
 
 def _kind(m) -> str:
-    return "fitted" if m.fitted else ("linear" if isinstance(m, LinearModel) else "eval")
+    if m.fitted:
+        return "fitted"
+    if isinstance(m, LinearModel):
+        return "linear"
+    return "direct" if m.fittable else "eval"
 
 
 def _number(x: float):
@@ -80,6 +85,7 @@ def models_json() -> list[dict]:
                 "flags": {
                     "fitted": m.fitted,
                     "linear": isinstance(m, LinearModel),
+                    "fittable": m.fittable,
                     "reciprocal": m.reciprocal,
                     "energy_conserving": m.energy_conserving,
                     "tags": list(m.tags),

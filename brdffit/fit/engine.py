@@ -36,24 +36,31 @@ import optimistix as optx
 from brdffit import metrics
 from brdffit.errors import FitError
 from brdffit.fit import space as fs
+from brdffit.fit.direct import DirectProblem
 from brdffit.fit.solver import narrow_jacobian, solver
 from brdffit.fit.varpro import Projection, Target, every_kth_bin, target
 from brdffit.measure import MeasurementSet, measurement_set
-from brdffit.models import LinearModel, get_model
+from brdffit.models import LinearModel, Model, get_model
 from brdffit.precision import enable_x64, require_x64
 
 # ----------------------------------------------------------------------------------------------------------
 # The projected problem
 
 
-def projection(model: LinearModel) -> Projection:
-    """`model`'s variable projection (brdffit.fit.varpro) in the box coordinates of its `FitSpace`."""
+def projection(model: Model) -> Projection | DirectProblem:
+    """The problem the fitter iterates on, in the box coordinates of the model's `FitSpace`: the variable
+    projection of a linear-in-albedo model (brdffit.fit.varpro), else the direct residual of a plain model
+    with a space over all its params (brdffit.fit.direct)."""
     space = fs.fit_space(model)
-    return Projection(model, functools.partial(fs.space_shape, space), fs.n_coordinates(space))
+    shape = functools.partial(fs.space_shape, space)
+    if isinstance(model, LinearModel):
+        return Projection(model, shape, fs.n_coordinates(space))
+    return DirectProblem(model, shape, fs.n_coordinates(space))
 
 
-def albedo_names(model: LinearModel) -> tuple[str, ...]:
-    """Names of the linear RGB params in the fitter's order (kd first if the model has it)."""
+def albedo_names(model: Model) -> tuple[str, ...]:
+    """Names of the linear RGB params in the fitter's order (kd first if the model has it; none for a
+    plain model)."""
     return model.albedo_names
 
 
@@ -151,7 +158,7 @@ def _fit_low_e2(proj: Projection, u, params, data, mset: MeasurementSet, config:
     target = jnp.log1p(jnp.where(valid[:, None], data, 0.0) * mset.cos_i[:, None])
     names = albedo_names(proj.model)
     k = len(names)
-    z0 = jnp.concatenate([u, jnp.sqrt(jnp.stack([params[nm] for nm in names]).ravel())])
+    z0 = jnp.concatenate([u] + [jnp.sqrt(params[nm]) for nm in names])
 
     def split(z):
         albedo = (z[u.shape[0] :] ** 2).reshape(k, 3)
@@ -262,8 +269,9 @@ def fit_arrays(
     """
     require_x64("the fitter (brdffit.fit.fit_arrays)")
     model = get_model(model_name)
-    if not isinstance(model, LinearModel):
-        raise FitError(f"model {model_name!r} is not a kd/π + ks·lobe model; it can be evaluated but not fitted")
+    if not model.fittable:
+        raise FitError(f"model {model_name!r} has no fit space (neither linear albedos nor a declared `space`): "
+                       "it can be evaluated, rendered and exported, not fitted")
     data_coarse = np.asarray(data_coarse, dtype=np.float64)
     data_full = np.asarray(data_full, dtype=np.float64)
     m = data_full.shape[0]

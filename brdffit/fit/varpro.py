@@ -208,7 +208,7 @@ class Projection:
         The columns are whole-set arrays, not blocks in a `lax.scan`: XLA fuses each weighted product sum
         with the element-wise code that forms its columns and spreads these long loops over the cores (a
         scan over cache-sized blocks measured 2–4× slower on the 2-core CPU)."""
-        return _outer_sum(tg.s2, self._columns(u, tg, derivs))
+        return outer_sum(tg.s2, self._columns(u, tg, derivs))
 
     # -- reductions of the moments ----------------------------------------------------------------------
     def _albedo_system(self, mom):
@@ -265,12 +265,12 @@ class Projection:
 
         @jax.custom_jvp
         def fn(u, tg):
-            return _compress(*self.normal_equations(u, tg))[0]
+            return compress(*self.normal_equations(u, tg))[0]
 
         @fn.defjvp
         def fn_jvp(primals, tangents):
             u, tg = primals
-            r, r_mat = _compress(*self.normal_equations(u, tg))
+            r, r_mat = compress(*self.normal_equations(u, tg))
             return r, jnp.concatenate([r_mat @ tangents[0], jnp.zeros((1,), u.dtype)])
 
         return fn
@@ -283,7 +283,7 @@ def _value_and_jacfwd(fn, u):
     return value, jac
 
 
-def _outer_sum(s2, cols):
+def outer_sum(s2, cols):
     """(3, m, m): Σ_b s2_b F_b F_bᵀ per channel from the m columns, each (B,) (channel-independent) or (3, B):
     m(m+1)/2 weighted sums of products, each over the bins (a product of two channel-independent columns is
     summed once and shared by the channels)."""
@@ -296,7 +296,7 @@ def _outer_sum(s2, cols):
     return jnp.stack([jnp.stack(row, axis=-1) for row in out], axis=-2)
 
 
-def _compress(cost, jtj, jtr):
+def compress(cost, jtj, jtr):
     """(r̃, R) with RᵀR = JᵀJ, Rᵀ r̃[:p] = Jᵀr (on the range of JᵀJ) and ‖r̃‖² = cost."""
     lam, vec = jnp.linalg.eigh(jtj)
     lam = jnp.maximum(lam, 0.0)

@@ -7,7 +7,8 @@ scalar params shape (). Each parameter declares bounds and a default.
 The fitted family is "kd/π + Σ_j a_j · lobe_j(shape)" (Ngan et al. 2005, §4): a `LinearModel` holds such a
 model's lobes (per unit albedo, shape (..., 3)) so the fitter can solve the albedos in closed form (variable
 projection) and iterate on the shape parameters only. Other models (Oren-Nayar, Disney, the composable
-microfacet family) are plain `Model`s: evaluated, rendered and tested, not fitted.
+microfacet family) are plain `Model`s: evaluated, rendered and tested; a plain model that declares a `space`
+over all its params (the glTF 2.0 BRDF) is fitted on its explicit residual (`brdffit.fit.direct`).
 
 What is specific to one model lives on the model, never in the fitter, report or renderer:
 - `space` (`brdffit.models.space.FitSpace`): its fit coordinates, canonical form and start strategy;
@@ -49,7 +50,9 @@ class Model:
     compares it with: ("mirror", M) — the same lobe about the mirror direction instead of the half vector (Ngan
     et al. 2005, §5.2); ("one-lobe", M) — the one-lobe model of which this is the two-lobe extension.
     `eval_cost` is the evaluation cost per bin relative to a closed-form lobe (GGX = 1), e.g. ~10 for a
-    numerical Smith Λ; tests use it to keep expensive models on sparser sets."""
+    numerical Smith Λ; tests use it to keep expensive models on sparser sets. `space` (a `FitSpace` over
+    all the params) makes a plain model fittable without variable projection (`brdffit.fit.direct`); a
+    `LinearModel`'s `space` is over its shape params."""
 
     name: str
     params: tuple[Param, ...]
@@ -64,9 +67,23 @@ class Model:
     furnace_params: tuple[tuple[str, float], ...] = ()
     counterparts: tuple[tuple[str, str], ...] = ()
     eval_cost: float = 1.0
+    space: FitSpace | None = None
 
     def eval(self, params, wi, wo):
         return self.eval_fn(params, wi, wo)
+
+    def fit_space(self) -> FitSpace | None:
+        """The coordinates the fitter iterates on; None: the model cannot be fitted."""
+        return self.space
+
+    @property
+    def fittable(self) -> bool:
+        return self.fit_space() is not None
+
+    @property
+    def albedo_names(self) -> tuple[str, ...]:
+        """Names of the params the fitter solves in closed form (none for a plain model)."""
+        return ()
 
     @property
     def param_names(self) -> tuple[str, ...]:
@@ -108,7 +125,6 @@ class LinearModel(Model):
     lobe_albedos: tuple[Param, ...] = ()
     rgb_lobe: bool = False
     diffuse: bool = True
-    space: FitSpace | None = None
 
     def lobe(self, shape, wi, wo):
         return self.lobe_fn(shape, wi, wo)

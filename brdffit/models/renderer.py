@@ -21,11 +21,11 @@ renderer without approximation (docs/export.md).
 
   The default IOR 1.5 (F0 = 0.04) is kept; `specular_color` may exceed 1 (the product with 0.04 is clamped to
   1, as the extension says). No parameter enters linearly (Schlick's F90 and the (1 − max F) diffuse weight
-  make every colour affine), so this is a plain `Model`: every parameter is a shape parameter.
+  make every colour affine), so this is a plain `Model` whose `FitSpace` holds all nine coordinates; the
+  engine fits it on the explicit residual (`brdffit.fit.direct`) instead of by variable projection.
 
-Neither is in the Ngan fitted set (`fitted=False`: the report does not run them). `mitsuba-roughconductor` is
-fitted with `brdffit fit --model mitsuba-roughconductor` like any linear-in-albedo model; `gltf-pbr` has no
-linear albedo, so the engine (variable projection) cannot fit it: it is evaluated, rendered and exported.
+Neither is in the Ngan fitted set (`fitted=False`: the report does not run them); both are fitted with
+`brdffit fit --model NAME` like any other model, so that the fit is the renderer's material exactly.
 """
 
 from __future__ import annotations
@@ -132,5 +132,19 @@ GLTF_PBR = register(
         fitted=False,
         tags=("renderer", "gltf"),
         sampling_roughness=lambda p: float(jnp.mean(jnp.asarray(p["roughness"]))) ** 2,
+        space=FitSpace(
+            GLTF_PARAMS,
+            # the recovery draws (tests/test_registry.py): a lobe wider than the θh bins, a real mix of the
+            # metal and dielectric branches, an unclamped dielectric F0 (0.04·specular_color < 1)
+            identifiable=(("base_color", 0.1, 0.9), ("metallic", 0.2, 0.8), ("roughness", 0.25, 0.9),
+                          ("specular", 0.3, 0.9), ("specular_color", 0.5, 15.0)),
+            degenerate="base_color, metallic, specular and specular_color all set the per-channel Fresnel curve "
+            "(F0, F90) and the diffuse weight: LM can crawl along that valley and stop near, not at, the optimum "
+            "(measured on its own data: 1e-5 of the RMS after 400 steps from one of three draws; a pure metal "
+            "also has exact dielectric twins whose clamped F0 reaches 1)",
+            grid_points=24,
+            n_starts=4,
+            grid_bins=4,
+        ),
     )
 )

@@ -21,7 +21,8 @@ def _same(values: dict) -> dict:
 
 @dataclass(frozen=True)
 class FitSpace:
-    """The fit coordinates of a linear-in-albedo model.
+    """The fit coordinates of a model: a linear-in-albedo model's shape params (its albedos are solved by
+    variable projection), or every param of a plain model fitted directly (`brdffit.fit.direct`).
 
     - `params`: the iterated parameters; an RGB `Param` is three coordinates (one per channel).
     - `to_shape(values)`: the model's shape params from a dict of coordinate values (identity by default).
