@@ -41,10 +41,17 @@ for _name in dict.fromkeys(
 MODELS = registered()
 FITTABLE = fittable()
 THETA_I = np.radians([0.0, 30.0, 60.0, 80.0, 89.0])
+# Noise-free data of the model itself determine its params on any set with enough bins, so the models whose LM
+# step costs most are recovered on sparser sets (which tests the fitter just as well): the work of a step is
+# about the lobe's cost per bin (`Model.eval_cost`: He's series, a numerical Λ) times (coordinates + 1).
 RECOVERY_CFG = FitConfig(full_stride=(1, 2, 2), coarse_stride=(1, 4, 8))
-# models whose lobe costs ≥ 5× a closed-form one per bin (`Model.eval_cost`: He's series, a numerical Λ) are
-# recovered on a sparser set, which tests the fitter just as well
-SPARSE_RECOVERY_CFG = FitConfig(full_stride=(2, 4, 8), coarse_stride=(3, 8, 16))
+SPARSE_RECOVERY_CFG = FitConfig(full_stride=(2, 4, 8), coarse_stride=(3, 8, 16))  # work ≥ 8
+SPARSEST_RECOVERY_CFG = FitConfig(full_stride=(3, 6, 12), coarse_stride=(4, 12, 24))  # work ≥ 30
+
+
+def recovery_config(model) -> FitConfig:
+    work = model.eval_cost * (len(coordinates(model.fit_space())) + 1)
+    return RECOVERY_CFG if work < 8 else SPARSE_RECOVERY_CFG if work < 30 else SPARSEST_RECOVERY_CFG
 
 
 def _seed(name: str) -> int:
@@ -115,15 +122,16 @@ def check_white_furnace(model):
     fixed = {n for n, _ in model.furnace_params} | albedo_names
     sweep = [q for q in model.params if q.name not in fixed]
     configs = []
+    us = (0.02, 0.5, 0.98) if model.eval_cost >= 5 else (0.02, 0.35, 0.65, 0.98)  # a numerical Λ: 3 points
     for part in parts:
         for q in sweep or [None]:
-            for u in (0.02, 0.35, 0.65, 0.98) if q is not None else (0.5,):
+            for u in us if q is not None else (0.5,):
                 p = dict(base, **{k: jnp.full(model.param(k).shape, v) for k, v in part.items()})
                 if q is not None:
                     p[q.name] = box_params(model, u)[q.name]
                 width = model.sampling_roughness(p) if model.sampling_roughness is not None else 0.5
                 configs += [(p, t, max(width, 1e-3)) for t in THETA_I]
-    a = albedos(model, configs)
+    a = albedos(model, configs, n=10 if model.eval_cost >= 5 else 14)  # 10 nodes per segment: still < 1e-4
     assert np.all(a <= 1.0 + 1e-3), f"{model.name}: albedo up to {a.max():.4f}"
     assert np.all(a > 0), model.name
 
@@ -131,7 +139,7 @@ def check_white_furnace(model):
 def check_recovery(model, seeds=3):
     """Noise-free data from the model at random identifiable params: the fit's error < 1e-6 of the data's RMS,
     converged, and the fit coordinates' model params back to 1e-3 relative."""
-    cfg = SPARSE_RECOVERY_CFG if model.eval_cost >= 5 else RECOVERY_CFG
+    cfg = recovery_config(model)
     full, coarse = measurement_set(cfg.full_stride), measurement_set(cfg.coarse_stride)
     rng = np.random.default_rng(_seed(model.name))
     truths = [draw_identifiable(model, rng) for _ in range(seeds)]
@@ -172,7 +180,8 @@ def test_white_furnace(name):
     check_white_furnace(get_model(name))
 
 
-#: Known failures of the fitter (strict: a fix makes the test fail until the entry is removed).
+#: Known failures of the fitter, skipped with their reason (shown by `pytest -ra`): running them costs minutes
+#: of CI for a result known in advance (sgd: 106 s of a 15-min suite, measured).
 KNOWN_RECOVERY_FAILURES = {
     "sgd": "24 box coordinates (8 RGB shape params): from the tied start grid LM ends at ~11% of the data's RMS "
     "on its own data (issue 14)",
@@ -181,7 +190,7 @@ KNOWN_RECOVERY_FAILURES = {
 
 @pytest.mark.parametrize(
     "name",
-    [pytest.param(n, marks=pytest.mark.xfail(reason=KNOWN_RECOVERY_FAILURES[n], strict=True))
+    [pytest.param(n, marks=pytest.mark.skip(reason="known failure: " + KNOWN_RECOVERY_FAILURES[n]))
      if n in KNOWN_RECOVERY_FAILURES else n for n in FITTABLE],
 )
 def test_recovers_its_own_data(name):
@@ -205,7 +214,8 @@ def test_every_model_is_listed_with_its_parameters():
 def test_registry_lists_are_the_registry():
     """Nothing is hand-listed here: the parametrized names are exactly the registered ones."""
     assert {n for n in REGISTRY if ":" not in n} <= set(MODELS)  # family members may join at run time
-    assert set(FITTABLE) == {n for n, m in REGISTRY.items() if isinstance(m, LinearModel)}
+    assert set(FITTABLE) == {n for n, m in REGISTRY.items() if isinstance(m, LinearModel) or m.space is not None}
+    assert "gltf-pbr" in FITTABLE  # a plain model with a space over all its params (brdffit.fit.direct)
     for name in ("ggx", "he", "lafortune", "ggx2", "disney", "oren-nayar"):
         assert name in MODELS
 

@@ -109,11 +109,13 @@ EPD = register(
         space=FitSpace(
             (BETA, P, ETA, K),
             identifiable=(("beta", 0.05, 0.4), ("p", 0.5, 2.0), ("eta", 0.5, 2.5), ("k", 0.5, 4.0)),
-            # the conductor Fresnel's (η, k) give the cost local minima that the default 48-point grid
-            # (≈ 2.6 points per axis in 4-D) misses (one of 3 recovery seeds stopped at k = 20, error 3e-3 of
-            # the RMS); 256 points with 6 LM starts find the global one
-            grid_points=256,
+            # the conductor Fresnel's (η, k) give the cost local minima that the default grid (4 points per
+            # axis in 4-D, 256 starts) misses (one of 3 recovery seeds stopped at k = 20, error 3e-3 of the RMS);
+            # 5 per axis (625 starts, `grid_points` 80) with 6 LM starts finds the global one. The grid is
+            # scored on every 4th coarse bin: its numerical Λ makes each start cost ~10 closed-form lobes
+            grid_points=80,
             n_starts=6,
+            grid_bins=4,
         ),
     )
 )
