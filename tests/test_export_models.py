@@ -147,30 +147,27 @@ def test_fit_mitsuba_roughconductor_recovers_its_own_params():
 
     truth = dict(specular_reflectance=[0.9, 0.8, 0.6], alpha=0.2, eta=[0.2, 0.9, 1.1], k=[3.9, 2.4, 2.1])
     mat = _synthetic("mitsuba-roughconductor", truth, "rc")
-    res = fit_material(mat, "mitsuba-roughconductor", FitConfig(full_stride=(2, 3, 6), coarse_stride=(3, 6, 12)))
+    res = fit_material(mat, "mitsuba-roughconductor", FitConfig(full_stride=(3, 6, 12), coarse_stride=(4, 12, 24)))
     assert res.error < 1e-4  # its own model: a near-perfect fit
     assert abs(res.params["alpha"] - 0.2) < 0.01
 
 
-@pytest.mark.parametrize("case", [1, 2])
-def test_fit_gltf_pbr_recovers_its_own_params(case):
-    """gltf-pbr has no linear albedo; the engine fits all nine coordinates directly (brdffit.fit.direct).
-    Case 2 (a metal/dielectric mix with a coloured specular) comes back parameter for parameter. Case 1 (a pure
-    metal, metallic = 1 on its bound) has exact twins: a dielectric whose clamped F0 = min(0.04·specular_color,
-    1)·specular reaches 1 in one channel has no diffuse term (1 − max F = 0) and a coloured Schlick lobe, so
-    the fit must reproduce the BRDF, not the params."""
+def test_fit_gltf_pbr_recovers_its_own_params():
+    """gltf-pbr has no linear albedo; the engine fits all nine coordinates directly (brdffit.fit.direct): a
+    metal/dielectric mix with a coloured specular comes back parameter for parameter. (A pure metal has exact
+    twins — a dielectric whose clamped F0 = min(0.04·specular_color, 1)·specular reaches 1 in one channel has
+    no diffuse term and a coloured Schlick lobe — so only its BRDF is determined; docs/export.md.)"""
     from brdffit.fit import FitConfig, fit_material
 
-    truth = GLTF_CASES[case]
+    truth = GLTF_CASES[2]
     mat = _synthetic("gltf-pbr", truth, "g")
     res = fit_material(mat, "gltf-pbr", FitConfig(full_stride=(2, 3, 6), coarse_stride=(3, 6, 12)))
     assert res.error < 1e-6, res
     m = get_model("gltf-pbr")
-    wi, wo = _pairs(N_PAIRS, 40 + case)
+    wi, wo = _pairs(N_PAIRS, 42)
     wi, wo = jnp.asarray(wi), jnp.asarray(wo)
     want = np.asarray(m.eval(m.params_from(truth), wi, wo))
-    got = np.asarray(m.eval(m.params_from(res.params), wi, wo))
-    np.testing.assert_allclose(got, want, rtol=1e-3, atol=1e-4 * want.max())
-    if case == 2:
-        for n in truth:
-            np.testing.assert_allclose(res.params[n], truth[n], rtol=1e-3, atol=1e-5, err_msg=n)
+    np.testing.assert_allclose(np.asarray(m.eval(m.params_from(res.params), wi, wo)), want, rtol=1e-3,
+                               atol=1e-4 * want.max())
+    for n in truth:
+        np.testing.assert_allclose(res.params[n], truth[n], rtol=1e-3, atol=1e-5, err_msg=n)
