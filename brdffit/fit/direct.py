@@ -6,7 +6,7 @@ residual r = s ⊙ (f(u) − d), with s² the same weights as the projected prob
 docs/metric.md). The Levenberg–Marquardt solver (`brdffit.fit.solver`) needs only ‖r‖², JᵀJ and Jᵀr; they
 are one set of weighted moments of the p forward-mode tangents ∂f/∂u_i and the residual f − d per channel,
 formed in one fused pass over the bins (as in `varpro`, without the albedo solve), and handed to the solver
-as the same (p + 1)-long compressed residual (`varpro.compress`: J̃ᵀJ̃ = JᵀJ, J̃ᵀr̃ = Jᵀr, ‖r̃‖² = ‖r‖²).
+as the same (p + 1)-long compressed residual (`varpro.compressed_residual`: J̃ᵀJ̃ = JᵀJ, J̃ᵀr̃ = Jᵀr, ‖r̃‖² = ‖r‖²).
 
 `DirectProblem` has the interface of `varpro.Projection` (`shape`, `cost`, `compressed_residual`, `albedos`,
 `values`), with no albedos, so the engine drives both alike.
@@ -17,16 +17,13 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from brdffit.fit.varpro import Target, compress, outer_sum
+from brdffit.fit.varpro import Target, compressed_residual, outer_sum
 from brdffit.models import Model
 
 
 class DirectProblem:
     """`model` (a plain `Model` with a `FitSpace` over all its params) with params mapped from box
     coordinates u (`shape(u)` → the full param dict). Methods take u (p,) and a `Target`; pure, traceable."""
-
-    n_diffuse = 0
-    k = 0
 
     def __init__(self, model: Model, shape, p: int):
         self.model = model
@@ -62,16 +59,5 @@ class DirectProblem:
         return mom[p, p], 0.5 * (mom[:p, :p] + mom[:p, :p].T), mom[:p, p]
 
     def compressed_residual(self):
-        """fn(u, tg) → r̃ (p + 1,) with forward-mode Jacobian [R; 0] (`varpro.compress`)."""
-
-        @jax.custom_jvp
-        def fn(u, tg):
-            return compress(*self.normal_equations(u, tg))[0]
-
-        @fn.defjvp
-        def fn_jvp(primals, tangents):
-            u, tg = primals
-            r, r_mat = compress(*self.normal_equations(u, tg))
-            return r, jnp.concatenate([r_mat @ tangents[0], jnp.zeros((1,), u.dtype)])
-
-        return fn
+        """fn(u, tg) → r̃ (p + 1,) with forward-mode Jacobian [R; 0] (`varpro.compressed_residual`)."""
+        return compressed_residual(self.normal_equations)

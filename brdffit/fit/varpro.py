@@ -262,18 +262,25 @@ class Projection:
     def compressed_residual(self):
         """fn(u, tg) → r̃ (p + 1,) whose forward-mode Jacobian is J̃ = [R; 0] (see the module docstring):
         a residual with the same Gauss–Newton model as the full one, for optimistix's least-squares solvers."""
+        return compressed_residual(self.normal_equations)
 
-        @jax.custom_jvp
-        def fn(u, tg):
-            return compress(*self.normal_equations(u, tg))[0]
 
-        @fn.defjvp
-        def fn_jvp(primals, tangents):
-            u, tg = primals
-            r, r_mat = compress(*self.normal_equations(u, tg))
-            return r, jnp.concatenate([r_mat @ tangents[0], jnp.zeros((1,), u.dtype)])
+def compressed_residual(normal_equations):
+    """fn(u, tg) → r̃ (p + 1,) with forward-mode Jacobian J̃ = [R; 0], from `normal_equations(u, tg)` →
+    (‖r‖², JᵀJ, Jᵀr) (`compress`; the module docstring). Shared by `Projection` and
+    `brdffit.fit.direct.DirectProblem`."""
 
-        return fn
+    @jax.custom_jvp
+    def fn(u, tg):
+        return compress(*normal_equations(u, tg))[0]
+
+    @fn.defjvp
+    def fn_jvp(primals, tangents):
+        u, tg = primals
+        r, r_mat = compress(*normal_equations(u, tg))
+        return r, jnp.concatenate([r_mat @ tangents[0], jnp.zeros((1,), u.dtype)])
+
+    return fn
 
 
 def _value_and_jacfwd(fn, u):
