@@ -21,6 +21,9 @@ class Material:
         data has no valid value, 0 below the horizon.
     sampler: optional f(mset) -> (N, 3) used by `sample` instead of evaluating at `mset.wi, mset.wo` — MERL
         materials look up bins exactly through `mset.index`; a synthetic target may return pre-sampled values.
+    shader: optional (fn, params) with fn(params, wi, wo) = evaluate(wi, wo), params a pytree of arrays — the
+        same function for every material of its kind (an NBRDF network's weights, a synthetic recipe's component
+        params), so that the renderer compiles one pass for all of them (`brdffit.render.scene.from_measured`).
     """
 
     name: str
@@ -28,6 +31,7 @@ class Material:
     kind: str
     evaluate: Callable
     sampler: Callable | None = None
+    shader: tuple | None = None
 
     def sample(self, mset):
         """Values (N, 3) on a measurement set (`brdffit.measure.MeasurementSet`; NaN in invalid bins)."""

@@ -112,4 +112,4 @@ def nbrdf_material(path):
     def evaluate(wi, wo):
         return nbrdf_eval(weights, wi, wo)
 
-    return Material(name=path.stem, source=str(path), kind="nbrdf", evaluate=evaluate)
+    return Material(name=path.stem, source=str(path), kind="nbrdf", evaluate=evaluate, shader=(nbrdf_eval, weights))

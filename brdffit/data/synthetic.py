@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import functools
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass
 from urllib.parse import parse_qsl
 
@@ -194,12 +195,33 @@ def _components(recipe: Recipe):
 
 
 @functools.cache
+def _sum_shader(model_names: tuple) -> Callable:
+    """shader(params, wi, wo) = Σ_j model_j.eval(params[j], wi, wo): one function per list of component models,
+    shared by every recipe built from them."""
+    from brdffit.models import get_model
+
+    models = [get_model(n) for n in model_names]
+
+    def shader(params, wi, wo):
+        return sum(m.eval(p, wi, wo) for m, p in zip(models, params, strict=True))
+
+    return shader
+
+
+@functools.cache
+def shader(name: str) -> tuple:
+    """(fn, params) of the noise-free target `name`: fn(params, wi, wo) sums its components (`Material.shader`)."""
+    comps = _components(RECIPES[name])
+    return _sum_shader(tuple(model.name for model, _ in comps)), tuple(p for _, p in comps)
+
+
+@functools.cache
 def evaluator(name: str):
     """f(wi, wo) -> (..., 3) of the noise-free target `name` (a sum of its components)."""
-    comps = _components(RECIPES[name])
+    fn, params = shader(name)
 
     def evaluate(wi, wo):
-        return sum(model.eval(p, wi, wo) for model, p in comps)
+        return fn(params, wi, wo)
 
     return evaluate
 
@@ -252,7 +274,8 @@ def load(spec_name: str):
                 return evaluate(mset.wi, mset.wo) * jnp.exp(noise * z - 0.5 * noise**2)[:, None]
 
         source = f"synthetic:{name}" + (f"?noise={noise:g}&seed={seed}" if noise > 0 else "")
-        out.append(Material(name=label, source=source, kind="synthetic", evaluate=evaluate, sampler=sampler))
+        out.append(Material(name=label, source=source, kind="synthetic", evaluate=evaluate, sampler=sampler,
+                            shader=shader(name)))
     return out
 
 

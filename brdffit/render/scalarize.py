@@ -169,30 +169,61 @@ def _as_scalar(x):
     return jnp.asarray(x, F32) if isinstance(x, np.generic | np.ndarray | float | int) else x.astype(F32)
 
 
+def _elements(x) -> np.ndarray:
+    """A (possibly traced) array -> object array of its 0-d elements (x[idx])."""
+    x = jnp.asarray(x)
+    out = np.empty(x.shape, dtype=object)
+    for idx in np.ndindex(x.shape):
+        out[idx] = x[idx]
+    return out
+
+
+def _spec(params):
+    """(treedef, leaf specs) of a params pytree: the part of a trace that does not depend on its values."""
+    leaves, tree = jax.tree_util.tree_flatten(params)
+    return tree, tuple(jax.ShapeDtypeStruct(jnp.shape(x), jnp.result_type(x)) for x in leaves)
+
+
 @functools.lru_cache(maxsize=256)
-def _trace(fn, n_args):
+def _trace(fn, n_args, tree=None, leaf_specs=()):
     spec = [jax.ShapeDtypeStruct((3,), F32)] * n_args
-    return jax.make_jaxpr(fn)(*spec)
+    if tree is None:
+        return jax.make_jaxpr(fn)(*spec)
+
+    def flat(*args):
+        return fn(jax.tree_util.tree_unflatten(tree, args[: len(leaf_specs)]), *args[len(leaf_specs) :])
+
+    return jax.make_jaxpr(flat)(*leaf_specs, *spec)
 
 
-def scalarize(fn, *vectors: V) -> V:
-    """fn((3,) arrays...) -> (3,) evaluated on `V` vectors of scalars; returns a `V` (float32)."""
-    closed = _trace(fn, len(vectors))
+def scalarize(fn, *vectors: V, params=None) -> V:
+    """fn((3,) arrays...) -> (3,) evaluated on `V` vectors of scalars; returns a `V` (float32).
+
+    With `params` (a pytree of arrays, concrete or traced), fn is called as fn(params, *vectors): the trace
+    depends only on the params' structure and shapes, so one trace serves every value (they are inputs of the
+    replay, not constants baked into it)."""
+    if params is None:
+        closed = _trace(fn, len(vectors))
+        leaves = []
+    else:
+        tree, specs = _spec(params)
+        closed = _trace(fn, len(vectors), tree, specs)
+        leaves = [_elements(x) for x in jax.tree_util.tree_leaves(params)]
     args = []
     for v in vectors:
         a = np.empty((3,), dtype=object)
         a[0], a[1], a[2] = v.x, v.y, v.z
         args.append(a)
-    (out,) = _eval(closed.jaxpr, closed.consts, args)
+    (out,) = _eval(closed.jaxpr, closed.consts, leaves + args)
     out = np.broadcast_to(out, (3,))
     return V(*(_as_scalar(out[i]) for i in range(3)))
 
 
-def scalarizable(fn, n_args: int = 2) -> bool:
-    """Whether `scalarize` can replay fn (tried on concrete inputs)."""
+def scalarizable(fn, n_args: int = 2, params=None) -> bool:
+    """Whether `scalarize` can replay fn (tried on concrete inputs; fn(params, ...) when params is given)."""
     try:
         z = V(F32(0.3), F32(0.1), F32(0.9))
-        scalarize(fn, *([z] * n_args))
+        scalarize(fn, *([z] * n_args), params=params)
         return True
     except NotScalarizable:
         return False

@@ -20,9 +20,11 @@ importance sampling (Veach 1997), so the estimate stays unbiased whatever the ma
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import jax
 import jax.numpy as jnp
@@ -47,41 +49,77 @@ def _rgb(x) -> tuple:
     return tuple(float(c) for c in np.broadcast_to(np.asarray(x, np.float64), (3,)))
 
 
-def _safe(fn: Callable, x64: bool = False) -> Callable:
-    """Evaluate in float32 — traced with x64 off (unless `x64`), so float64 constants inside a model do not
-    promote the renderer's arithmetic — broadcast to (..., 3), and shade NaN/inf (invalid data) as 0."""
+def _safe(shader: Callable, x64: bool = False) -> Callable:
+    """shader(params, wi, wo) evaluated in float32 — traced with x64 off (unless `x64`), so float64 constants
+    inside a model do not promote the renderer's arithmetic — broadcast to (..., 3), and NaN/inf (invalid data)
+    shaded as 0. Returns g(params, wi, wo)."""
 
-    def f(wi, wo):
+    def g(params, wi, wo):
         with jax.enable_x64(x64), warnings.catch_warnings():
             warnings.filterwarnings("ignore", message="Explicitly requested dtype float64")
-            out = jnp.asarray(fn(jnp.asarray(wi, F32), jnp.asarray(wo, F32)))
+            out = jnp.asarray(shader(params, jnp.asarray(wi, F32), jnp.asarray(wo, F32)))
             out = jnp.broadcast_to(out, jnp.shape(wi)[:-1] + (3,)).astype(F32)
             return jnp.where(jnp.isfinite(out), out, 0.0)
 
-    return f
+    return g
 
 
-def _f32_faithful(fn: Callable) -> bool:
-    """Whether fn evaluated in float32 (x64 off) agrees with float64 on a spread of directions (1e-3 relative
-    to the largest value); models that need float64 internally are then traced with x64 on."""
+@functools.lru_cache(maxsize=256)
+def _safe_shader(shader: Callable, x64: bool = False) -> tuple[Callable, Callable]:
+    """(safe shader, jax.jit of it) for `shader`, one pair per (shader, x64): the same function object for every
+    surface of a model, so that traces, replays and compiled render passes are shared between its params."""
+    g = _safe(shader, x64)
+    return g, jax.jit(g)
+
+
+def _f32_faithful(shader: Callable, params) -> bool:
+    """Whether shader(params, ...) evaluated in float32 (x64 off) agrees with float64 on a spread of directions
+    (1e-3 relative to the largest value); models that need float64 internally are then traced with x64 on."""
     th = np.radians(np.array([0.0, 20.0, 40.0, 60.0, 75.0]))
     ti, to = np.meshgrid(th, th, indexing="ij")
-    wi = np.stack([np.sin(ti), 0 * ti, np.cos(ti)], -1).reshape(-1, 3)
-    wo = np.stack([-np.sin(to) * 0.8, np.sin(to) * 0.6, np.cos(to)], -1).reshape(-1, 3)
-    a = np.asarray(jax.jit(_safe(fn))(wi.astype(np.float32), wo.astype(np.float32)), np.float64)
-    b = np.asarray(jax.jit(_safe(fn, x64=True))(wi.astype(np.float32), wo.astype(np.float32)), np.float64)
+    wi = np.stack([np.sin(ti), 0 * ti, np.cos(ti)], -1).reshape(-1, 3).astype(np.float32)
+    wo = np.stack([-np.sin(to) * 0.8, np.sin(to) * 0.6, np.cos(to)], -1).reshape(-1, 3).astype(np.float32)
+    a = np.asarray(_safe_shader(shader)[1](params, wi, wo), np.float64)
+    b = np.asarray(_safe_shader(shader, x64=True)[1](params, wi, wo), np.float64)
     scale = max(np.abs(b).max(), 1e-12)
     return bool(np.all(np.abs(a - b) <= 1e-3 * scale))
 
 
+@functools.lru_cache(maxsize=512)
+def _scalarizable(shader: Callable, tree, leaf_specs, n_args: int) -> bool:
+    params = jax.tree_util.tree_unflatten(tree, [jnp.zeros(x.shape, x.dtype) + 0.5 for x in leaf_specs])
+    return scalarizable(shader, n_args, params=params)
+
+
+def _params_spec(params):
+    leaves, tree = jax.tree_util.tree_flatten(params)
+    return tree, tuple(jax.ShapeDtypeStruct(np.shape(x), np.result_type(x)) for x in leaves)
+
+
+def _no_params(fn: Callable) -> Callable:
+    """A shader (params, wi, wo) -> fn(wi, wo) for a plain BRDF callable (params ())."""
+    return lambda params, wi, wo: fn(wi, wo)
+
+
+def _no_texture_params(tex: Callable) -> Callable:
+    return lambda params, p: tex(p)
+
+
 @dataclass(frozen=True, eq=False)
 class Surface:
-    """How the tracer shades an object: `kind` is "brdf" (`brdf` callable, times `texture(p)` if given) or a
-    delta surface ("mirror", "conductor", "dielectric")."""
+    """How the tracer shades an object: `kind` is "brdf" or a delta surface ("mirror", "conductor",
+    "dielectric").
+
+    A BRDF surface is `shader(params, wi, wo) -> (..., 3)` (float32, local frame) at `params` (a pytree of
+    arrays, () for none), times `texture(p)` if given. The params are inputs of the compiled render pass, not
+    constants in it: surfaces that share a shader and differ only in params (every fit of one model, every
+    NBRDF network) share one compiled pass (`brdffit.render.trace`). `lobe_alpha` (the GGX α of BRDF
+    importance sampling) is an input too."""
 
     name: str = ""
     kind: str = "brdf"
-    brdf: Callable | None = None
+    shader: Callable | None = None
+    params: Any = ()
     texture: Callable | None = None
     lobe_alpha: float = 1.0
     reflectance: tuple = (1.0, 1.0, 1.0)  # mirror
@@ -92,18 +130,27 @@ class Surface:
     def __post_init__(self):
         if self.kind not in KINDS:
             raise RenderError(f"unknown surface kind {self.kind!r}; expected one of {', '.join(KINDS)}")
-        if self.kind == "brdf" and self.brdf is None:
-            raise RenderError(f"surface {self.name!r}: a brdf surface needs a brdf callable")
+        if self.kind == "brdf" and self.shader is None:
+            raise RenderError(f"surface {self.name!r}: a brdf surface needs a shader")
+        params = jax.tree_util.tree_map(lambda x: np.asarray(x, np.float32), self.params)
+        object.__setattr__(self, "params", params)
         # replay on separate x, y, z scalars where possible (see brdffit.render.scalarize)
-        object.__setattr__(self, "_scalar_brdf", self.brdf is not None and scalarizable(self.brdf, 2))
+        ok = self.shader is not None and _scalarizable(self.shader, *_params_spec(params), 2)
+        object.__setattr__(self, "_scalar_brdf", ok)
         object.__setattr__(self, "_scalar_tex", self.texture is not None and scalarizable(self.texture, 1))
 
-    def eval_v(self, wi: V, wo: V, p: V | None = None) -> V:
-        """As `eval`, on `V` vectors of scalars (the tracer's per-ray form)."""
+    def brdf(self, wi, wo):
+        """f (..., 3) at the surface's params for local directions (arrays)."""
+        return self.shader(self.params, wi, wo)
+
+    def eval_v(self, wi: V, wo: V, p: V | None = None, params=None) -> V:
+        """As `eval`, on `V` vectors of scalars (the tracer's per-ray form), at `params` (default the surface's;
+        the tracer passes its traced inputs)."""
+        params = self.params if params is None else params
         if self._scalar_brdf:
-            f = scalarize(self.brdf, wi, wo)
+            f = scalarize(self.shader, wi, wo, params=params)
         else:
-            f = V.of(self.brdf(wi.array(), wo.array()))
+            f = V.of(self.shader(params, wi.array(), wo.array()))
         if self.texture is not None and p is not None:
             f = f * (scalarize(self.texture, p) if self._scalar_tex else V.of(self.texture(p.array())))
         return f
@@ -111,6 +158,12 @@ class Surface:
     @property
     def is_delta(self) -> bool:
         return self.kind != "brdf"
+
+    def structure(self) -> tuple:
+        """Everything of the surface a compiled render pass depends on except its params' values and
+        lobe_alpha (hashable; the key of the pass cache)."""
+        return (self.kind, self.shader, self.texture, *_params_spec(self.params), self.reflectance, self.eta, self.k,
+                self.ior, self._scalar_brdf, self._scalar_tex)
 
     def eval(self, wi, wo, p=None):
         """f (..., 3) for local directions (times the texture at world points p, if any)."""
@@ -123,9 +176,23 @@ class Surface:
 # ---------------------------------------------------------------- surface factories
 
 
+def from_shader(shader: Callable, params, name: str = "", lobe_alpha: float | None = None, texture=None) -> Surface:
+    """A BRDF surface from a jax-traceable shader(params, wi, wo) -> (..., 3) (local frame) at `params` (a
+    pytree of arrays). Every surface made from one shader object shares its traces and compiled render passes;
+    a shader that loses accuracy in float32 is traced with x64 on (checked at these params)."""
+    params = jax.tree_util.tree_map(lambda x: np.asarray(x, np.float32), params)
+    safe, safe_jit = _safe_shader(shader)
+    if not _f32_faithful(shader, params):
+        safe, safe_jit = _safe_shader(shader, x64=True)
+    if lobe_alpha is None:
+        lobe_alpha = estimate_lobe_alpha(functools.partial(safe_jit, params))
+    return Surface(name=name, kind="brdf", shader=safe, params=params, texture=texture, lobe_alpha=float(lobe_alpha))
+
+
 def from_function(fn: Callable, name: str = "", lobe_alpha: float | None = None, texture=None) -> Surface:
     """A BRDF surface from any f(wi, wo) -> (..., 3) (local frame). jax-traceable functions run inside
-    the compiled renderer; others (e.g. NumPy code) are called back on the host via `jax.pure_callback`."""
+    the compiled renderer; others (e.g. NumPy code) are called back on the host via `jax.pure_callback`.
+    Its values are constants of the render pass (use `from_shader` to share compiled passes between params)."""
     wi = jax.ShapeDtypeStruct((4, 3), F32)
     try:
         jax.eval_shape(fn, wi, wi)
@@ -139,12 +206,7 @@ def from_function(fn: Callable, name: str = "", lobe_alpha: float | None = None,
             out = jax.ShapeDtypeStruct(a.shape[:-1] + (3,), F32)
             return jax.pure_callback(host, out, a, b, vmap_method="broadcast_all")
 
-    safe = _safe(traced)
-    if traced is fn and not _f32_faithful(fn):
-        safe = _safe(fn, x64=True)
-    if lobe_alpha is None:
-        lobe_alpha = estimate_lobe_alpha(safe)
-    return Surface(name=name, kind="brdf", brdf=safe, texture=texture, lobe_alpha=float(lobe_alpha))
+    return from_shader(_no_params(traced), (), name=name, lobe_alpha=lobe_alpha, texture=texture)
 
 
 def lambert(albedo=0.8, name: str = "lambert") -> Surface:
@@ -155,7 +217,7 @@ def lambert(albedo=0.8, name: str = "lambert") -> Surface:
         up = (wi[..., 2] > 0) & (wo[..., 2] > 0)
         return jnp.where(up[..., None], rho / jnp.pi, 0.0)
 
-    return Surface(name=name, kind="brdf", brdf=f, lobe_alpha=1.0)
+    return Surface(name=name, kind="brdf", shader=_no_params(f), lobe_alpha=1.0)
 
 
 def checker(albedo_a=(0.85, 0.85, 0.85), albedo_b=(0.12, 0.12, 0.12), scale=1.0, name="checker") -> Surface:
@@ -169,7 +231,7 @@ def checker(albedo_a=(0.85, 0.85, 0.85), albedo_b=(0.12, 0.12, 0.12), scale=1.0,
         return jnp.where(odd[..., None], b, a)
 
     base = lambert(1.0)
-    return Surface(name=name, kind="brdf", brdf=base.brdf, texture=tex, lobe_alpha=1.0)
+    return Surface(name=name, kind="brdf", shader=base.shader, texture=tex, lobe_alpha=1.0)
 
 
 def mirror(reflectance=1.0, name="mirror") -> Surface:
@@ -185,6 +247,17 @@ def glass(ior=1.5, name="glass") -> Surface:
     return Surface(name=name, kind="dielectric", ior=float(ior))
 
 
+@functools.cache
+def _model_shader(model) -> Callable:
+    """shader(params, wi, wo) = model.eval(params, wi, wo): one function object per model, so that every fit of
+    it shares the render's traces and compiled passes."""
+
+    def shader(params, wi, wo):
+        return model.eval(params, wi, wo)
+
+    return shader
+
+
 def from_model(model, params: dict | None = None, name: str | None = None) -> Surface:
     """A registry model (name or `Model`) with params (a dict of numbers/lists; missing → defaults)."""
     from brdffit.models import get_model  # importing brdffit.models registers every model family
@@ -192,13 +265,8 @@ def from_model(model, params: dict | None = None, name: str | None = None) -> Su
     if isinstance(model, str):
         model = get_model(model)  # 'microfacet:NDF:G:F' names included
     p = model.params_from(params or {})
-    p32 = {k: jnp.asarray(v, F32) for k, v in p.items()}
-
-    def f(wi, wo):
-        return model.eval(p32, wi, wo)
-
     alpha = model.sampling_roughness(p) if model.sampling_roughness is not None else None
-    return from_function(f, name=name or model.name, lobe_alpha=alpha)
+    return from_shader(_model_shader(model), p, name=name or model.name, lobe_alpha=alpha)
 
 
 def from_result(line: dict, name: str | None = None) -> Surface:
@@ -214,7 +282,11 @@ def from_result(line: dict, name: str | None = None) -> Surface:
 
 def from_measured(material, name: str | None = None) -> Surface:
     """A BRDF surface of measured data (a `brdffit.data.material.Material`) evaluated directly; NaN (invalid)
-    shades as 0."""
+    shades as 0. A material that declares its `shader` (an NBRDF network, a synthetic recipe) renders through
+    it, so materials of one kind share a compiled render pass."""
+    if getattr(material, "shader", None) is not None:
+        fn, params = material.shader
+        return from_shader(fn, params, name=name or material.name)
     return from_function(material.evaluate, name=name or material.name)
 
 
@@ -227,7 +299,7 @@ def estimate_lobe_alpha(brdf: Callable) -> float:
     half maximum, D(θ½) = D(0)/2, for small α. A flat slice (no peak) gives α = 1."""
     th = np.radians(np.linspace(0.0, 80.0, 161, endpoint=False))
     w = np.stack([np.sin(th), np.zeros_like(th), np.cos(th)], -1).astype(np.float32)
-    g = np.asarray(jax.jit(brdf)(jnp.asarray(w), jnp.asarray(w)), np.float64).mean(axis=-1)
+    g = np.asarray(brdf(jnp.asarray(w), jnp.asarray(w)), np.float64).mean(axis=-1)
     g = np.where(np.isfinite(g), g, 0.0)
     floor = g[th >= np.radians(45.0)].min()
     peak = g[0] - floor

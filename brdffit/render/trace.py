@@ -31,6 +31,8 @@ pass's samples). The image is the mean over samples, float32 linear RGB (H, W, 3
 
 from __future__ import annotations
 
+import collections
+import dataclasses
 import math
 import time
 from dataclasses import dataclass
@@ -88,7 +90,15 @@ class Renderer:
         env = scene.environment
         self._env = None if env is None or env.is_black else env
         self._env_light = self._env is not None and bool(self._env.cones)
-        self._compiled = {}
+        # the runtime inputs of the compiled pass: per surface (params, sampling α); delta surfaces ((), 1)
+        self.dyn = tuple(
+            (m.params, F32(np.clip(m.lobe_alpha, 0.02, 1.0))) if not m.is_delta else ((), F32(1.0)) for m in surfaces
+        )
+        self.structure = (
+            tuple(m.structure() for m in surfaces), _freeze(scene.geometry), _freeze(tuple(scene.lights)),
+            scene.environment, scene.background, scene.show_environment, camera, self.width, self.height,
+            self.settings,
+        )
 
     # ------------------------------------------------------------ shading of one ray
 
@@ -112,8 +122,9 @@ class Renderer:
             out = jnp.where(surface == i, v, out)
         return out
 
-    def _direct(self, hit, wo: V, nf: V, k):
-        """Direct light at a BRDF surface: lights with shadow rays + the MIS environment estimate."""
+    def _direct(self, hit, wo: V, nf: V, k, dyn):
+        """Direct light at a BRDF surface: lights with shadow rays + the MIS environment estimate (surface i's
+        params and sampling α are dyn[i], inputs of the compiled pass)."""
         scene = self.scene
         geom = scene.geometry
         p = hit.p
@@ -139,11 +150,7 @@ class Renderer:
         env = self._env
         if env is not None:
             u = _barrier([smp.uniform(k, s) for s in range(7)])
-            alpha = self._select(
-                hit.surface,
-                {i: F32(np.clip(scene.surfaces[i].lobe_alpha, 0.02, 1.0)) for i in self._brdf_ids},
-                F32(1.0),
-            )
+            alpha = self._select(hit.surface, {i: dyn[i][1] for i in self._brdf_ids}, F32(1.0))
             wl = [smp.sample_cosine(u[0], u[1]), smp.sample_ggx_vndf(wo_l, alpha, u[2], u[3])]
             ww = [vec.to_world(w, fr) for w in wl]
             if self._env_light:
@@ -173,7 +180,7 @@ class Renderer:
             f = vec.ZERO
             for i in self._brdf_ids:
                 m = scene.surfaces[i]
-                fi = m.eval_v(wl_j, wo_l, p if m.texture is not None else None)
+                fi = m.eval_v(wl_j, wo_l, p if m.texture is not None else None, params=dyn[i][0])
                 f = fi if len(self._brdf_ids) == 1 else vec.where(hit.surface == i, fi, f)
             fs.append(f)
         scalars, fs = _barrier((scalars, fs))
@@ -182,7 +189,7 @@ class Renderer:
             total = total + f * rgb * s_j
         return total
 
-    def _shade(self, o: V, d: V, k, camera_ray):
+    def _shade(self, o: V, d: V, k, camera_ray, dyn):
         """Local contribution of one ray, and its children [(origin, dir, weight), ...] (reflected first)."""
         scene = self.scene
         hit = _barrier(closest_hit(scene.geometry, o, d))
@@ -193,7 +200,7 @@ class Renderer:
         contrib = vec.ZERO
         if self._brdf_ids:
             is_brdf = self._select(hit.surface, {i: True for i in self._brdf_ids}, False)
-            contrib = vec.where(is_brdf & valid, self._direct(hit, wo, nf, k), vec.ZERO)
+            contrib = vec.where(is_brdf & valid, self._direct(hit, wo, nf, k, dyn), vec.ZERO)
         contrib = vec.where(valid, contrib, self._miss(d, camera_ray))
         if not self._has_delta:
             return contrib, []
@@ -222,10 +229,10 @@ class Renderer:
             children.append((self._spawn(hit.p, -nf), t_dir, w_refr))
         return contrib, children
 
-    def _radiance(self, o: V, d: V, k):
+    def _radiance(self, o: V, d: V, k, dyn):
         """Radiance along one camera ray for sample key k: the ray tree walked depth-first."""
         if not self._has_delta:
-            return self._shade(o, d, smp.key(k, 0), jnp.bool_(True))[0]
+            return self._shade(o, d, smp.key(k, 0), jnp.bool_(True), dyn)[0]
         depth = self.settings.depth
         split = self.settings.split and self._has_glass
         cap = depth + 2 if split else 1
@@ -250,7 +257,7 @@ class Renderer:
             eo, ed, ew, lvl = stack[0]
             stack = stack[1:] + [stack[-1]]
             sp = sp - 1
-            contrib, children = self._shade(eo, ed, smp.key(k, step), lvl == 0)
+            contrib, children = self._shade(eo, ed, smp.key(k, step), lvl == 0, dyn)
             total = total + ew * contrib
             deeper = lvl < depth
             if split:
@@ -281,12 +288,12 @@ class Renderer:
         carry = jax.lax.while_loop(lambda c: c[1] > 0, body, carry)
         return carry[3]
 
-    def _pixel_sample(self, pix, s, jitter: bool):
+    def _pixel_sample(self, pix, s, jitter: bool, dyn):
         k = smp.key(self.settings.seed, pix, s)
         jit = (smp.uniform(k, 101), smp.uniform(k, 102)) if jitter else None
         x, y = coords_of(pix, self.width, self.height, jit)
         o, d = self.camera.ray(x, y)
-        return self._radiance(o, d, k)
+        return self._radiance(o, d, k, dyn)
 
     # ------------------------------------------------------------ passes
 
@@ -297,9 +304,10 @@ class Renderer:
         npix = self.width * self.height
         tile = min(self.settings.tile, npix)
         n_tiles = -(-npix // tile)
-        sample = jax.vmap(lambda p, s: self._pixel_sample(p, s, jitter), in_axes=(0, None))
 
-        def run(start):
+        def run(start, dyn):
+            sample = jax.vmap(lambda p, s: self._pixel_sample(p, s, jitter, dyn), in_axes=(0, None))
+
             def tile_body(t, out):
                 pix = (t * tile + jnp.arange(tile, dtype=jnp.int32)).astype(jnp.uint32)
 
@@ -316,13 +324,18 @@ class Renderer:
         return run
 
     def compiled(self, n: int, jitter: bool):
-        """The compiled pass of n samples (compiled once per (n, jitter)); returns (fn, seconds)."""
-        key = (n, jitter)
-        if key not in self._compiled:
-            t0 = time.perf_counter()
-            fn = jax.jit(self._pass_fn(n, jitter)).lower(jnp.uint32(0)).compile()
-            self._compiled[key] = (fn, time.perf_counter() - t0)
-        return self._compiled[key]
+        """The compiled pass of n samples, fn(start, dyn), and the seconds its compilation took here (0 when it
+        came from the cache: passes are shared by every renderer of the same `structure`, see `_PASSES`)."""
+        key = (self.structure, n, jitter)
+        if key in _PASSES:
+            _PASSES.move_to_end(key)
+            return _PASSES[key][0], 0.0
+        t0 = time.perf_counter()
+        fn = jax.jit(self._pass_fn(n, jitter)).lower(jnp.uint32(0), self.dyn).compile()
+        _PASSES[key] = (fn, self)  # the renderer keeps the traced closures' objects alive with the key
+        while len(_PASSES) > PASS_CACHE_SIZE:
+            _PASSES.popitem(last=False)
+        return fn, time.perf_counter() - t0
 
     def pass_size(self, spp: int) -> int:
         n = max(1, min(self.settings.spp_per_pass, spp))
@@ -347,7 +360,7 @@ class Renderer:
         fn, _ = self.compiled(n, self.jitter(spp))
         acc = None
         for j in range(math.ceil(spp / n)):
-            out = fn(jnp.uint32(j * n))
+            out = fn(jnp.uint32(j * n), self.dyn)
             acc = out if acc is None else acc + out
             if callback is not None:
                 callback((j + 1) * n, self._image(acc / ((j + 1) * n)))
@@ -364,9 +377,29 @@ class Renderer:
         idx = jnp.arange(o.shape[0], dtype=jnp.uint32)
 
         def one(a, b, i):
-            return self._radiance(V.of(a), V.of(b), smp.key(self.settings.seed, i, sample)).array()
+            return self._radiance(V.of(a), V.of(b), smp.key(self.settings.seed, i, sample), dyn).array()
 
+        dyn = self.dyn
         return np.asarray(jax.jit(jax.vmap(one))(o, d, idx))
+
+
+#: Compiled passes by (renderer structure, samples per pass, jitter), least recently used last out: a scene whose
+#: surfaces differ only in params and sampling α (every fit of one model, every NBRDF network on the sphere)
+#: reuses the compiled program (XLA compilation is ~2 s of a 0.05 s sphere render).
+_PASSES: collections.OrderedDict = collections.OrderedDict()
+PASS_CACHE_SIZE = 64
+
+
+def _freeze(x):
+    """A hashable stand-in for scene data (arrays by value, dataclasses by type and fields)."""
+    if isinstance(x, np.ndarray | jax.Array):
+        a = np.asarray(x)
+        return ("array", a.shape, a.dtype.str, a.tobytes())
+    if isinstance(x, tuple | list):
+        return tuple(_freeze(v) for v in x)
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return (type(x), tuple(_freeze(getattr(x, f.name)) for f in dataclasses.fields(x)))
+    return x
 
 
 def _barrier(x):
