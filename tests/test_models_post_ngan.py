@@ -293,11 +293,49 @@ def test_lambda_limits_and_special_cases():
         assert v[2] == pytest.approx(v[3], rel=1e-12)
     th = jnp.cos(jnp.radians(jnp.array([5.0, 30.0, 60.0, 80.0, 89.0])))
     # γ = 2 is GGX, p = 1 is Beckmann (closed forms)
-    np.testing.assert_allclose(ndf.lambda_student_t(th, 0.3, 2.0), ndf_classic.lambda_ggx(th, 0.3), rtol=1e-12)
+    # (scalar params: Λ from its table, accurate to ~3e-11 in ln(1 + Λ), i.e. in 1 + Λ and G1 = 1/(1 + Λ))
+    log1p = lambda x: np.log1p(np.asarray(x))  # noqa: E731
+    np.testing.assert_allclose(log1p(ndf.lambda_student_t(th, 0.3, 2.0)), log1p(ndf_classic.lambda_ggx(th, 0.3)),
+                               rtol=0, atol=3e-11)
     np.testing.assert_allclose(ndf.d_student_t(th, 0.3, 2.0), ndf_classic.d_ggx(th, 0.3), rtol=1e-12)
     beck = ndf_classic.lambda_beckmann(th, 0.3)
-    np.testing.assert_allclose(ndf.lambda_epd(th, 0.3, 1.0), beck, rtol=1e-11, atol=1e-15)
+    np.testing.assert_allclose(log1p(ndf.lambda_epd(th, 0.3, 1.0)), log1p(beck), rtol=0, atol=3e-11)
+    # per element (array params) the closed form / quadrature itself
+    full = lambda x: jnp.full(th.shape, x)  # noqa: E731
+    np.testing.assert_allclose(ndf.lambda_student_t(th, full(0.3), full(2.0)), ndf_classic.lambda_ggx(th, 0.3),
+                               rtol=1e-12)
+    np.testing.assert_allclose(ndf.lambda_epd(th, full(0.3), full(1.0)), beck, rtol=1e-11, atol=1e-15)
     np.testing.assert_allclose(ndf.d_epd(th, 0.3, 1.0), ndf_classic.d_beckmann(th, 0.3), rtol=1e-12)
+
+
+TABLE_CASES = [
+    (ndf.lambda_epd, (0.001, 0.05, 0.3, 1.0), (0.1, 0.3, 1.0, 2.5, 5.0)),
+    (ndf.lambda_student_t, (0.001, 0.05, 0.3, 1.5), (1.51, 1.7, 2.0, 6.0, 40.0)),
+]
+
+
+@pytest.mark.parametrize("case", TABLE_CASES, ids=("epd", "student-t"))
+def test_tabulated_lambda_equals_the_exact_one(case):
+    """For scalar params Λ comes from a table of ln(1 + Λ1) over ln(cot θ/scale) (`tabulated_lambda`): within 3e-11
+    of the per-element closed form / quadrature in ln(1 + Λ), over the params' whole range, at random, grazing and
+    near-normal directions; its tangents agree with the exact ones (to the table's interpolation order)."""
+    lam, scales, shapes = case
+    rng = np.random.default_rng(0)
+    c = jnp.asarray(np.concatenate([rng.random(3000), np.cos(np.radians(rng.uniform(80, 90, 500))),
+                                    1 - rng.random(500) * 1e-6]))
+    for a in scales:
+        for b in shapes:
+            tab = np.log1p(np.asarray(lam(c, a, b)))
+            exact = np.log1p(np.asarray(lam(c, jnp.full(c.shape, a), jnp.full(c.shape, b))))
+            np.testing.assert_allclose(tab, exact, rtol=0, atol=3e-11, err_msg=f"{lam.__name__} {a} {b}")
+    a, b = scales[2], shapes[2]
+    for k in range(2):
+        t = [0.0, 0.0]
+        t[k] = 1.0
+        d_tab = jax.jvp(lambda x, y: lam(c, x, y), (a, b), tuple(t))[1]
+        d_ex = jax.jvp(lambda x, y: lam(c, jnp.full(c.shape, x), jnp.full(c.shape, y)), (a, b), tuple(t))[1]
+        scale = 1.0 + np.asarray(lam(c, a, b))
+        np.testing.assert_allclose(np.asarray(d_tab) / scale, np.asarray(d_ex) / scale, rtol=0, atol=1e-6)
 
 
 def test_ndf_jvp_finite():

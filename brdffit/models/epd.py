@@ -16,8 +16,9 @@ Eqs. 2.4–2.7), include/bsdfmodel/microfacet.h (Walter normalisation 4). See do
     F     = the exact conductor reflectance for η + ik (Shirley 1985 Eqs. 2.4–2.7, `complex_fresnel`; the
             same formulas as `brdffit.terms.fresnel.conductor`, with the square roots guarded)
 
-Differences from BBM: BBM interpolates a table of G1 from the paper; we use the Smith Λ computed by
-quadrature (exact to ~1e-14). BBM takes φ = |φi − φo| without wrapping it into [0, π], so the same pair of
+Differences from BBM: BBM interpolates a table of G1 from the paper; we use the exact Smith Λ, computed by
+quadrature and, for scalar params, interpolated from a table built for them to 3e-11 in ln(1 + Λ)
+(docs/models.md, "Tabulated Λ"). BBM takes φ = |φi − φo| without wrapping it into [0, π], so the same pair of
 directions gets a different λ depending on where the azimuths are measured from; we use the azimuth
 difference in [0, π] as van Ginneken and Heitz define it. BBM's `epd` model has no albedo (its Eq. 25 is
 omitted); we scale the lobe by the RGB albedo `ks`, as every fitted lobe here. G ≤ G1(wi) bounds the albedo by

@@ -64,6 +64,18 @@ def _betainc_half_jvp(primals, tangents):
     return v, d_a * da + d_x * dx
 
 
+def _lambda_student_t_nu(log_nu, gamma):
+    """Λ of `lambda_student_t` at α = 1 as a function of ln ν, ν = cot θ (its scale: Λ(θ; α) = Λ1(cot θ/α)):
+    with ln b = ln ν − ½ ln(γ − 1), x = 1/(1 + b²) = sigmoid(−2 ln b)."""
+    log_b = log_nu - 0.5 * jnp.log(gamma - 1.0)
+    x = jax.nn.sigmoid(-2.0 * log_b)
+    log_x = -jax.nn.softplus(2.0 * log_b)
+    log_a = jnp.log(gamma - 1.0) + _gammaln(gamma - 0.5) - _gammaln(gamma)
+    log_a = log_a - 0.5 * jnp.log(jnp.pi) - jnp.log(2.0 * gamma - 3.0)
+    first = jnp.exp(log_a + (gamma - 1.5) * log_x - log_b)
+    return jnp.maximum(first - 0.5 * _betainc_half(gamma - 1.0, x), 0.0)
+
+
 def lambda_student_t(cos_t, alpha, gamma):
     """Exact Smith Λ of the Student-t distribution (γ > 3/2), in closed form with the incomplete beta function.
 
@@ -75,20 +87,79 @@ def lambda_student_t(cos_t, alpha, gamma):
     I_x the regularised incomplete beta function. This is Ribardière et al. 2017's Eq. 13 with their S1
     (Eq. 14) and the integral S2 (Eq. 15) evaluated exactly instead of by their fitted rational approximation
     (Eqs. 22–23, which BBM include/ndf/studentt.h uses). Λ = 0 at normal incidence, +inf at the horizon
-    (|cos θ| < 1e-150); uses |cos θ|."""
-    c = jnp.abs(jnp.asarray(cos_t))
-    s = jnp.sqrt(_sin2(c))
-    ok = (c > _TINY_COS) & (s > 0)
-    cs = jnp.where(ok, c, 1.0)
-    ss = jnp.where(ok, s, 1.0)
-    q = (gamma - 1.0) * alpha * alpha * ss * ss
-    x = q / (cs * cs + q)
-    b = cs / (ss * alpha * jnp.sqrt(gamma - 1.0))
-    log_a = jnp.log(gamma - 1.0) + _gammaln(gamma - 0.5) - _gammaln(gamma)
-    log_a = log_a - 0.5 * jnp.log(jnp.pi) - jnp.log(2.0 * gamma - 3.0)
-    first = jnp.exp(log_a + (gamma - 1.5) * jnp.log(x)) / b
-    lam = jnp.maximum(first - 0.5 * _betainc_half(gamma - 1.0, x), 0.0)
-    return jnp.where(ok, lam, jnp.where(c > _TINY_COS, 0.0, jnp.inf))
+    (|cos θ| < 1e-150); uses |cos θ|. For scalar α, γ (every fit and render) it is interpolated from a table of
+    ln(1 + Λ) over ln(cot θ/α) built for those params (`tabulated_lambda`), else evaluated per element."""
+    return _scaled_lambda(cos_t, alpha, gamma, _lambda_student_t_nu, _x_hi_student_t, 2 * TABLE_NODES)
+
+
+def _x_hi_student_t(gamma):
+    """ln ν beyond which the Student-t Λ1 is below ~1e-17, the end of its table: its tail is
+    Λ1 ~ (ν/√(γ−1))^{2−2γ}, so x_hi = ½ ln(γ − 1) + 17 ln 10/(2γ − 2), at most 30 (ν = 1e13; θ < 1e-13 α)."""
+    return jnp.minimum(30.0, 0.5 * jnp.log(gamma - 1.0) + 17.0 * np.log(10.0) / (2.0 * gamma - 2.0))
+
+
+# ----------------------------------------------------------------- Λ tabulated per parameter set
+
+#: Nodes of a Λ table (`tabulated_lambda`), uniform in x = ln ν from ln 1e-6 to the distribution's x_hi: the EPD
+#: uses this many (each node is a 256-point quadrature), the Student-t twice as many (its span is longer).
+TABLE_NODES = 4096
+_X_LO = float(np.log(1e-6))
+
+
+def _log_cot(c):
+    """ln cot θ of cosines c ∈ (0, 1] (+inf at θ = 0)."""
+    s2 = _sin2(c)
+    ok = s2 > 0
+    return jnp.where(ok, jnp.log(c) - 0.5 * jnp.log(jnp.where(ok, s2, 1.0)), jnp.inf)
+
+
+def tabulated_lambda(lam_nu, shape, x_hi, x, n: int = 4096):
+    """Λ1 at x = ln ν (any shape) from a table of y = ln(1 + Λ1) at n points uniform in
+    [ln 1e-6, x_hi], built here from the exact `lam_nu(ln ν, shape)`: a cubic through the four nodes around x
+    (Lagrange), Λ = expm1(y).
+
+    For a Smith Λ of an isotropic slope distribution of scale s, Λ(θ) = Λ1(cot θ / s) (Λ1 the unit-scale one),
+    so one table per parameter set serves every direction — the fitter evaluates Λ at ~2·10⁶ directions per
+    step, the table at a few thousand nodes. Interpolating ln(1 + Λ) bounds the relative error of 1 + Λ (hence of
+    G1 = 1/(1 + Λ)) by the interpolation error, which is below ~3e-11 over the models' parameter ranges
+    (tests/test_models_post_ngan.py). Outside the table: for x > x_hi, Λ = 0 (Λ1(e^{x_hi}) < 1e-16); for
+    ν < 1e-6, Smith's expansion Λ = M1/ν − ½ + O(ν) with M1 = ν0 (Λ1(ν0) + ½) from the first node
+    (relative error O(ν0²) for a slope density smooth at 0). Differentiable in x and in the shape (the node
+    positions are constants: x_hi carries no derivative)."""
+    h = (x_hi - _X_LO) / (n - 1)
+    nodes = _X_LO + h * jnp.arange(n, dtype=jnp.result_type(h))
+    y = jnp.log1p(lam_nu(nodes, shape))
+    t = (x - _X_LO) / h
+    fin = jnp.isfinite(t)
+    t = jnp.where(fin, t, 0.0)
+    j = jnp.clip(jnp.floor(t), 1, n - 3)
+    s_ = t - j
+    j = j.astype(jnp.int32)
+    y0, y1, y2, y3 = (y[j + k] for k in (-1, 0, 1, 2))
+    yi = (-s_ * (s_ - 1.0) * (s_ - 2.0) / 6.0 * y0 + (s_ + 1.0) * (s_ - 1.0) * (s_ - 2.0) / 2.0 * y1
+          - (s_ + 1.0) * s_ * (s_ - 2.0) / 2.0 * y2 + (s_ + 1.0) * s_ * (s_ - 1.0) / 6.0 * y3)
+    lam = jnp.expm1(jnp.maximum(yi, 0.0))
+    nu0 = jnp.exp(nodes[0])
+    m1 = nu0 * (jnp.expm1(y[0]) + 0.5)
+    below = t < 0.0
+    nu = jnp.exp(jnp.where(below & fin, x, 0.0))
+    lam = jnp.where(below, m1 / nu - 0.5, lam)
+    return jnp.where(fin & (t <= n - 1), lam, 0.0)
+
+
+def _scaled_lambda(cos_t, scale, shape, lam_nu, x_hi_fn, nodes):
+    """Λ(|cos θ|) of a distribution with Λ(θ) = Λ1(cot θ/scale; shape): `tabulated_lambda` for scalar params,
+    else `lam_nu` per element; 0 at normal incidence, +inf at the horizon (|cos θ| < 1e-150)."""
+    c0 = jnp.abs(jnp.asarray(cos_t))
+    m = c0 > _TINY_COS
+    c = jnp.where(m, c0, 0.5)
+    x = _log_cot(c) - jnp.log(scale)
+    if jnp.ndim(scale) == 0 and jnp.ndim(shape) == 0:
+        lam = tabulated_lambda(lam_nu, shape, jax.lax.stop_gradient(x_hi_fn(shape)), x, nodes)
+    else:
+        normal = ~jnp.isfinite(x)
+        lam = jnp.where(normal, 0.0, lam_nu(jnp.where(normal, 0.0, x), shape))
+    return jnp.where(m, lam, jnp.inf)
 
 
 # --------------------------------------------------------------- radial Smith Λ by quadrature (EPD, SGD)
@@ -97,25 +168,17 @@ _RAD_N = 256
 _RK = np.arange(1, _RAD_N + 1, dtype=np.float64)  # numpy: takes the float width of the trace it enters
 
 
-def _lambda_radial(cos_t, log_p22, r_max):
-    """Smith Λ of an isotropic slope density P22(r) (r = tan θm, ∫ P22 d²slope = 1), by a fixed 256-point
-    trapezoidal rule — the same integral as `lambda_gtr_numeric`:
+def _lambda_radial_mu(log_mu, log_p22, r_max):
+    """Smith Λ of an isotropic slope density P22(r) (r = tan θm, ∫ P22 d²slope = 1) at μ = cot θ = e^{log_mu}
+    (finite), by a fixed 256-point trapezoidal rule — the same integral as `lambda_gtr_numeric`:
 
         Λ = (2/μ) ∫_μ^∞ P22(r) r (√(r² − μ²) − μ arccos(μ/r)) dr
-          = 2 μ² ∫₀^T P22(μ cosh τ) cosh τ sinh τ (sinh τ − gd τ) dτ,      μ = cot θ,
+          = 2 μ² ∫₀^T P22(μ cosh τ) cosh τ sinh τ (sinh τ − gd τ) dτ,
 
-    `log_p22(log r)` gives log P22 (broadcasting against cos_t[..., None]), and T = acosh(max(1, r_max/μ)),
+    `log_p22(log r)` gives log P22 (broadcasting against log_mu[..., None]), and T = acosh(max(1, r_max/μ)),
     r_max the slope beyond which P22 r³ is negligible (< e^{-60} relative), so that the rule covers the whole
     support at uniform step T/256. The integrand is analytic in τ, which makes the rule converge
-    geometrically; accuracy is tested against adaptive quadrature (tests/test_models_post_ngan.py).
-    Λ = 0 at normal incidence, +inf at the horizon (|cos θ| < 1e-150); uses |cos θ|."""
-    c0 = jnp.abs(jnp.asarray(cos_t))
-    m = c0 > _TINY_COS
-    c = jnp.where(m, c0, 0.5)
-    s2 = _sin2(c)
-    sz = s2 > 0
-    s = jnp.sqrt(jnp.where(sz, s2, 1.0))
-    log_mu = jnp.log(c) - jnp.log(s)
+    geometrically; accuracy is tested against adaptive quadrature (tests/test_models_post_ngan.py)."""
     ratio_max = jnp.exp(jnp.log(r_max) - log_mu)
     T = jax.lax.stop_gradient(jnp.maximum(jnp.arccosh(jnp.maximum(1.0, ratio_max)), 1e-2))
     h = T / _RAD_N
@@ -126,7 +189,19 @@ def _lambda_radial(cos_t, log_p22, r_max):
     ratio = 1.0 - jnp.arctan2(1.0, inv_sh) * inv_sh  # (sinh τ − gd τ)/sinh τ
     log_r = log_mu[..., None] + log_ch
     terms = jnp.exp(log_p22(log_r) + log_ch + 2.0 * log_sh + jnp.log(ratio))
-    lam = 2.0 * jnp.exp(2.0 * log_mu) * h * jnp.sum(terms, axis=-1)
+    return 2.0 * jnp.exp(2.0 * log_mu) * h * jnp.sum(terms, axis=-1)
+
+
+def _lambda_radial(cos_t, log_p22, r_max):
+    """`_lambda_radial_mu` at μ = cot θ of cosines: 0 at normal incidence, +inf at the horizon
+    (|cos θ| < 1e-150); uses |cos θ|."""
+    c0 = jnp.abs(jnp.asarray(cos_t))
+    m = c0 > _TINY_COS
+    c = jnp.where(m, c0, 0.5)
+    s2 = _sin2(c)
+    sz = s2 > 0
+    s = jnp.sqrt(jnp.where(sz, s2, 1.0))
+    lam = _lambda_radial_mu(jnp.log(c) - jnp.log(s), log_p22, r_max)
     lam = jnp.where(sz, lam, 0.0)
     return jnp.where(m, lam, jnp.inf)
 
@@ -159,19 +234,30 @@ def d_epd(cos_h, beta, p, tan2=None):
     return jnp.where(live, epd_norm(beta, p) * jnp.exp(es), 0.0)
 
 
-def lambda_epd(cos_t, beta, p):
-    """Smith Λ of the EPD, by `_lambda_radial` with P22(r) = p/(π Γ(1/p) β²) exp(−(r/β)^{2p}) and
-    r_max = β·60^{1/(2p)}. There is no closed form (Holzschuch & Pacanowski 2017 tabulate G1, which BBM
-    include/ndf/epd.h interpolates); this is the exact Smith Λ of Heitz 2014, Eq. 72, to quadrature accuracy."""
-    beta = jnp.asarray(beta)[..., None]
+def _lambda_epd_nu(log_nu, p):
+    """Λ of the EPD at β = 1 as a function of ln ν, ν = cot θ (Λ(θ; β) = Λ1(cot θ/β)): `_lambda_radial_mu` with
+    P22(r) = p/(π Γ(1/p)) exp(−r^{2p}) and r_max = 60^{1/(2p)}."""
     pp = jnp.asarray(p)[..., None]
-    log_norm = jnp.log(epd_norm(beta, pp))
+    log_norm = jnp.log(epd_norm(1.0, pp))
 
     def log_p22(log_r):
-        return log_norm - jnp.exp(2.0 * pp * (log_r - jnp.log(beta)))
+        return log_norm - jnp.exp(2.0 * pp * log_r)
 
-    r_max = beta[..., 0] * jnp.exp(jnp.log(60.0) / (2.0 * pp[..., 0]))
-    return _lambda_radial(cos_t, log_p22, r_max)
+    return _lambda_radial_mu(log_nu, log_p22, jnp.exp(jnp.log(60.0) / (2.0 * jnp.asarray(p))))
+
+
+def _x_hi_epd(p):
+    """ln ν beyond which the EPD's Λ1 vanishes (ν > r_max = 60^{1/(2p)}, the quadrature's support)."""
+    return jnp.log(60.0) / (2.0 * p) + 0.05
+
+
+def lambda_epd(cos_t, beta, p):
+    """Smith Λ of the EPD: Λ1(cot θ/β; p) (the EPD's slopes scale with β), Λ1 by `_lambda_radial_mu` with
+    P22(r) = p/(π Γ(1/p)) exp(−r^{2p}) and r_max = 60^{1/(2p)}. There is no closed form (Holzschuch &
+    Pacanowski 2017 tabulate G1, which BBM include/ndf/epd.h interpolates); this is the exact Smith Λ of Heitz
+    2014, Eq. 72, to quadrature accuracy — for scalar β, p (every fit and render) interpolated from a table of
+    ln(1 + Λ1) built for that p (`tabulated_lambda`), else evaluated per element."""
+    return _scaled_lambda(cos_t, beta, p, _lambda_epd_nu, _x_hi_epd, TABLE_NODES)
 
 
 # ------------------------------------------------------------------ shifted gamma (Bagher et al. 2012)
