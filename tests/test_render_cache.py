@@ -70,7 +70,8 @@ def test_synthetic_recipes_of_the_same_components_share_a_shader():
     w = w / jnp.linalg.norm(w, axis=-1, keepdims=True)
     for m in disney:
         fn, params = m.shader
-        np.testing.assert_array_equal(np.asarray(fn(params, w, w[::-1])), np.asarray(m.evaluate(w, w[::-1])))
+        np.testing.assert_allclose(np.asarray(fn(params, w, w[::-1])), np.asarray(m.evaluate(w, w[::-1])),
+                                   rtol=1e-14)
 
 
 def test_nbrdf_materials_share_one_pass(nbrdf_dir):

@@ -219,11 +219,18 @@ def shader(name: str) -> tuple:
 def evaluator(name: str):
     """f(wi, wo) -> (..., 3) of the noise-free target `name` (a sum of its components)."""
     fn, params = shader(name)
+    compiled = _compiled(fn)
 
     def evaluate(wi, wo):
-        return fn(params, wi, wo)
+        return compiled(params, wi, wo)
 
     return evaluate
+
+
+@functools.cache
+def _compiled(fn: Callable) -> Callable:
+    """jax.jit of a recipe's shader, shared by the recipes of the same component models (params are arguments)."""
+    return jax.jit(fn)
 
 
 @functools.lru_cache(maxsize=64)

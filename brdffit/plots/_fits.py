@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import functools
+
+import jax
 import jax.numpy as jnp
 import numpy as np
 
@@ -44,8 +47,16 @@ def labelled_fits(fits):
     return out
 
 
+@functools.cache
+def _compiled_eval(model):
+    """jax.jit of model.eval, one per model: the params are arguments, so every fit of a model shares the
+    compiled program (eager evaluation of e.g. He's series costs ~1 s per call in dispatch and compilation)."""
+    return jax.jit(model.eval)
+
+
 def eval_fit(model, params, wi, wo):
-    return np.asarray(model.eval(params, jnp.asarray(wi), jnp.asarray(wo)), dtype=np.float64)
+    """f (..., 3) of a fit at directions wi, wo (float64 NumPy)."""
+    return np.asarray(_compiled_eval(model)(params, jnp.asarray(wi), jnp.asarray(wo)), dtype=np.float64)
 
 
 def material_name(material) -> str:
