@@ -180,6 +180,22 @@ def test_white_furnace(name):
     check_white_furnace(get_model(name))
 
 
+def check_renders(model):
+    """The model at its default params renders a small sphere (float32 tracer) to finite, non-negative
+    radiance that is not all black — the renderer traces every registered model (docs/rendering.md)."""
+    from brdffit.render.scene import from_model, sphere_camera, sphere_scene
+    from brdffit.render.trace import Renderer
+
+    surface = from_model(model)
+    img = Renderer(sphere_scene(surface), sphere_camera(), 8, 8).render(1)
+    assert np.all(np.isfinite(img)) and np.all(img >= 0) and img.max() > 0, model.name
+
+
+@pytest.mark.parametrize("name", MODELS)
+def test_renders(name):
+    check_renders(get_model(name))
+
+
 #: Known failures of the fitter, skipped with their reason (shown by `pytest -ra`): running them costs minutes
 #: of CI for a result known in advance (sgd: 106 s of a 15-min suite, measured).
 KNOWN_RECOVERY_FAILURES = {

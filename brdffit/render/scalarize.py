@@ -15,6 +15,7 @@ arithmetic. A function using any other primitive (host callbacks, gathers, contr
 from __future__ import annotations
 
 import functools
+import math
 
 import jax
 import jax.numpy as jnp
@@ -42,6 +43,11 @@ REDUCERS = {
     "reduce_and": jax.lax.bitwise_and,
     "reduce_or": jax.lax.bitwise_or,
 }
+
+
+#: Largest intermediate array a replay takes on (per ray): a model that builds bigger ones (a table of Λ, a
+#: quadrature) is evaluated on arrays instead, where its parameter-only parts are computed once per pass.
+MAX_ELEMENTS = 512
 
 
 class NotScalarizable(Exception):
@@ -99,6 +105,8 @@ def _eval(jaxpr, consts, args):
         env[v] = a
     for eqn in jaxpr.eqns:
         name = eqn.primitive.name
+        if any(math.prod(getattr(v.aval, "shape", ())) > MAX_ELEMENTS for v in eqn.outvars):
+            raise NotScalarizable(f"{name} makes an array of more than {MAX_ELEMENTS} elements")
         ins = [_read(env, v) for v in eqn.invars]
         p = eqn.params
         if name in ELEMENTWISE:

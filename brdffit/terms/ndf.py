@@ -170,7 +170,6 @@ def lambda_phong(cos_t, n):
 
 # trapezoidal rule in τ for `lambda_gtr_numeric`: nodes τ_k = k h, k = 1..N (the integrand is 0 at τ = 0)
 _GTR_N = 96
-_K = np.arange(1, _GTR_N + 1, dtype=np.float64)  # numpy: takes the float width of the trace it enters
 _GTR_TAIL = 36.0  # the integrand decays like e^(−τ) past the peak: e^(−36) ≈ 2e-16
 _LN2 = float(np.log(2.0))
 
@@ -206,7 +205,9 @@ def lambda_gtr_numeric(cos_t, alpha, gamma):
     big = jnp.maximum(1.0, alpha) * s / c
     T = jax.lax.stop_gradient(jnp.arccosh(jnp.maximum(1.0, big)) + _GTR_TAIL)
     h = T / _GTR_N
-    tau = h[..., None] * _K
+    # node indices in h's dtype: a module-level NumPy constant is cached by JAX with the float width of its first
+    # trace and breaks a later trace under another `jax.enable_x64` state (the renderer's float32 check)
+    tau = h[..., None] * jnp.arange(1, _GTR_N + 1, dtype=h.dtype)
     e2 = jnp.exp(-2.0 * tau)
     log_ch = tau + jnp.log1p(e2) - _LN2
     log_sh = tau + jnp.log(-jnp.expm1(-2.0 * tau)) - _LN2

@@ -9,6 +9,8 @@ docs/models.md, "Models after Ngan".
 
 from __future__ import annotations
 
+import math
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -95,7 +97,7 @@ def lambda_student_t(cos_t, alpha, gamma):
 def _x_hi_student_t(gamma):
     """ln ν beyond which the Student-t Λ1 is below ~1e-17, the end of its table: its tail is
     Λ1 ~ (ν/√(γ−1))^{2−2γ}, so x_hi = ½ ln(γ − 1) + 17 ln 10/(2γ − 2), at most 30 (ν = 1e13; θ < 1e-13 α)."""
-    return jnp.minimum(30.0, 0.5 * jnp.log(gamma - 1.0) + 17.0 * np.log(10.0) / (2.0 * gamma - 2.0))
+    return jnp.minimum(30.0, 0.5 * jnp.log(gamma - 1.0) + 17.0 * math.log(10.0) / (2.0 * gamma - 2.0))
 
 
 # ----------------------------------------------------------------- Λ tabulated per parameter set
@@ -103,7 +105,7 @@ def _x_hi_student_t(gamma):
 #: Nodes of a Λ table (`tabulated_lambda`), uniform in x = ln ν from ln 1e-6 to the distribution's x_hi: the EPD
 #: uses this many (each node is a 256-point quadrature), the Student-t twice as many (its span is longer).
 TABLE_NODES = 4096
-_X_LO = float(np.log(1e-6))
+_X_LO = math.log(1e-6)
 
 
 def _log_cot(c):
@@ -165,7 +167,6 @@ def _scaled_lambda(cos_t, scale, shape, lam_nu, x_hi_fn, nodes):
 # --------------------------------------------------------------- radial Smith Λ by quadrature (EPD, SGD)
 
 _RAD_N = 256
-_RK = np.arange(1, _RAD_N + 1, dtype=np.float64)  # numpy: takes the float width of the trace it enters
 
 
 def _lambda_radial_mu(log_mu, log_p22, r_max):
@@ -182,7 +183,9 @@ def _lambda_radial_mu(log_mu, log_p22, r_max):
     ratio_max = jnp.exp(jnp.log(r_max) - log_mu)
     T = jax.lax.stop_gradient(jnp.maximum(jnp.arccosh(jnp.maximum(1.0, ratio_max)), 1e-2))
     h = T / _RAD_N
-    tau = h[..., None] * _RK
+    # the node indices in h's dtype (a module-level NumPy constant is cached by JAX with the float width of the
+    # first trace, which breaks a trace under a different `jax.enable_x64` state: the renderer's float32 check)
+    tau = h[..., None] * jnp.arange(1, _RAD_N + 1, dtype=h.dtype)
     log_ch = tau + jnp.log1p(jnp.exp(-2.0 * tau)) - _LN2
     log_sh = tau + jnp.log(-jnp.expm1(-2.0 * tau)) - _LN2
     inv_sh = 2.0 * jnp.exp(-tau) / -jnp.expm1(-2.0 * tau)
@@ -243,12 +246,12 @@ def _lambda_epd_nu(log_nu, p):
     def log_p22(log_r):
         return log_norm - jnp.exp(2.0 * pp * log_r)
 
-    return _lambda_radial_mu(log_nu, log_p22, jnp.exp(jnp.log(60.0) / (2.0 * jnp.asarray(p))))
+    return _lambda_radial_mu(log_nu, log_p22, jnp.exp(math.log(60.0) / (2.0 * jnp.asarray(p))))
 
 
 def _x_hi_epd(p):
     """ln ν beyond which the EPD's Λ1 vanishes (ν > r_max = 60^{1/(2p)}, the quadrature's support)."""
-    return jnp.log(60.0) / (2.0 * p) + 0.05
+    return math.log(60.0) / (2.0 * p) + 0.05
 
 
 def lambda_epd(cos_t, beta, p):
