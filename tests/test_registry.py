@@ -187,7 +187,8 @@ def check_renders(model):
     from brdffit.render.trace import Renderer
 
     surface = from_model(model)
-    img = Renderer(sphere_scene(surface), sphere_camera(), 8, 8).render(1)
+    # one point light: the smallest shading program (compilation is the whole cost of this test)
+    img = Renderer(sphere_scene(surface, "point"), sphere_camera(), 8, 8).render(1)
     assert np.all(np.isfinite(img)) and np.all(img >= 0) and img.max() > 0, model.name
 
 
