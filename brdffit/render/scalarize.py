@@ -55,10 +55,11 @@ class NotScalarizable(Exception):
 
 
 def _obj(a) -> np.ndarray:
-    """A constant array -> object array of 0-d NumPy values."""
-    a = np.asarray(a)
-    out = np.empty(a.shape, dtype=object)
-    for idx in np.ndindex(a.shape):
+    """An array -> object array of its 0-d elements: NumPy values for a constant, traced scalars (a[idx]) for a
+    traced array (params that are inputs of the replay)."""
+    a = a if isinstance(a, jax.core.Tracer) else np.asarray(a)
+    out = np.empty(np.shape(a), dtype=object)
+    for idx in np.ndindex(np.shape(a)):
         out[idx] = a[idx]
     return out
 
@@ -177,16 +178,7 @@ def _as_scalar(x):
     return jnp.asarray(x, F32) if isinstance(x, np.generic | np.ndarray | float | int) else x.astype(F32)
 
 
-def _elements(x) -> np.ndarray:
-    """A (possibly traced) array -> object array of its 0-d elements (x[idx])."""
-    x = jnp.asarray(x)
-    out = np.empty(x.shape, dtype=object)
-    for idx in np.ndindex(x.shape):
-        out[idx] = x[idx]
-    return out
-
-
-def _spec(params):
+def params_spec(params):
     """(treedef, leaf specs) of a params pytree: the part of a trace that does not depend on its values."""
     leaves, tree = jax.tree_util.tree_flatten(params)
     return tree, tuple(jax.ShapeDtypeStruct(jnp.shape(x), jnp.result_type(x)) for x in leaves)
@@ -214,9 +206,9 @@ def scalarize(fn, *vectors: V, params=None) -> V:
         closed = _trace(fn, len(vectors))
         leaves = []
     else:
-        tree, specs = _spec(params)
+        tree, specs = params_spec(params)
         closed = _trace(fn, len(vectors), tree, specs)
-        leaves = [_elements(x) for x in jax.tree_util.tree_leaves(params)]
+        leaves = [_obj(x) for x in jax.tree_util.tree_leaves(params)]
     args = []
     for v in vectors:
         a = np.empty((3,), dtype=object)

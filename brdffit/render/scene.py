@@ -33,7 +33,7 @@ import numpy as np
 from brdffit.errors import BrdffitError
 from brdffit.render.environment import Environment
 from brdffit.render.intersect import Geometry
-from brdffit.render.scalarize import scalarizable, scalarize
+from brdffit.render.scalarize import params_spec, scalarizable, scalarize
 from brdffit.render.vec import V
 
 F32 = jnp.float32
@@ -91,18 +91,9 @@ def _scalarizable(shader: Callable, tree, leaf_specs, n_args: int) -> bool:
     return scalarizable(shader, n_args, params=params)
 
 
-def _params_spec(params):
-    leaves, tree = jax.tree_util.tree_flatten(params)
-    return tree, tuple(jax.ShapeDtypeStruct(np.shape(x), np.result_type(x)) for x in leaves)
-
-
 def _no_params(fn: Callable) -> Callable:
     """A shader (params, wi, wo) -> fn(wi, wo) for a plain BRDF callable (params ())."""
     return lambda params, wi, wo: fn(wi, wo)
-
-
-def _no_texture_params(tex: Callable) -> Callable:
-    return lambda params, p: tex(p)
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,7 +126,7 @@ class Surface:
         params = jax.tree_util.tree_map(lambda x: np.asarray(x, np.float32), self.params)
         object.__setattr__(self, "params", params)
         # replay on separate x, y, z scalars where possible (see brdffit.render.scalarize)
-        ok = self.shader is not None and _scalarizable(self.shader, *_params_spec(params), 2)
+        ok = self.shader is not None and _scalarizable(self.shader, *params_spec(params), 2)
         object.__setattr__(self, "_scalar_brdf", ok)
         object.__setattr__(self, "_scalar_tex", self.texture is not None and scalarizable(self.texture, 1))
 
@@ -162,7 +153,7 @@ class Surface:
     def structure(self) -> tuple:
         """Everything of the surface a compiled render pass depends on except its params' values and
         lobe_alpha (hashable; the key of the pass cache)."""
-        return (self.kind, self.shader, self.texture, *_params_spec(self.params), self.reflectance, self.eta, self.k,
+        return (self.kind, self.shader, self.texture, *params_spec(self.params), self.reflectance, self.eta, self.k,
                 self.ior, self._scalar_brdf, self._scalar_tex)
 
     def eval(self, wi, wo, p=None):

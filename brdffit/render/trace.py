@@ -376,10 +376,11 @@ class Renderer:
         d = d / jnp.linalg.norm(d, axis=-1, keepdims=True)
         idx = jnp.arange(o.shape[0], dtype=jnp.uint32)
 
+        dyn = self.dyn
+
         def one(a, b, i):
             return self._radiance(V.of(a), V.of(b), smp.key(self.settings.seed, i, sample), dyn).array()
 
-        dyn = self.dyn
         return np.asarray(jax.jit(jax.vmap(one))(o, d, idx))
 
 

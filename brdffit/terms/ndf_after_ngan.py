@@ -115,7 +115,7 @@ def _log_cot(c):
     return jnp.where(ok, jnp.log(c) - 0.5 * jnp.log(jnp.where(ok, s2, 1.0)), jnp.inf)
 
 
-def tabulated_lambda(lam_nu, shape, x_hi, x, n: int = 4096):
+def tabulated_lambda(lam_nu, shape, x_hi, x, n: int = TABLE_NODES):
     """Λ1 at x = ln ν (any shape) from a table of y = ln(1 + Λ1) at n points uniform in
     [ln 1e-6, x_hi], built here from the exact `lam_nu(ln ν, shape)`: a cubic through the four nodes around x
     (Lagrange), Λ = expm1(y).
@@ -201,10 +201,9 @@ def _lambda_radial(cos_t, log_p22, r_max):
     c0 = jnp.abs(jnp.asarray(cos_t))
     m = c0 > _TINY_COS
     c = jnp.where(m, c0, 0.5)
-    s2 = _sin2(c)
-    sz = s2 > 0
-    s = jnp.sqrt(jnp.where(sz, s2, 1.0))
-    lam = _lambda_radial_mu(jnp.log(c) - jnp.log(s), log_p22, r_max)
+    log_mu = _log_cot(c)
+    sz = jnp.isfinite(log_mu)  # sin θ > 0
+    lam = _lambda_radial_mu(jnp.where(sz, log_mu, 0.0), log_p22, r_max)
     lam = jnp.where(sz, lam, 0.0)
     return jnp.where(m, lam, jnp.inf)
 
