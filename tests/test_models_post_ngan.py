@@ -338,6 +338,31 @@ def test_tabulated_lambda_equals_the_exact_one(case):
         np.testing.assert_allclose(np.asarray(d_tab) / scale, np.asarray(d_ex) / scale, rtol=0, atol=1e-6)
 
 
+@pytest.mark.parametrize("case", TABLE_CASES, ids=("epd", "student-t"))
+def test_coarse_tables_keep_their_stated_accuracy(case):
+    """`coarse_tables(d)` (the fitter's start grid: d = 32, coarse LM: d = 8; brdffit.fit.engine) builds tables
+    with 1/d of the nodes when the code is traced inside it, and only there: ≲ 1e-7 in ln(1 + Λ) at d = 8 and
+    ≲ 3e-5 at d = 32 over the params' range; outside the block the full table is back (3e-11)."""
+    from brdffit.fit.engine import COARSE_TABLE_DIVISOR, GRID_TABLE_DIVISOR
+
+    lam, scales, shapes = case
+    rng = np.random.default_rng(1)
+    c = jnp.asarray(np.concatenate([rng.random(2000), np.cos(np.radians(rng.uniform(80, 90, 300)))]))
+    assert ndf.table_nodes(ndf.TABLE_NODES) == ndf.TABLE_NODES
+    a = scales[2]  # the table is over the unit-scale Λ1: its error depends on the shape param only
+    traced = {}
+    for d in (COARSE_TABLE_DIVISOR, GRID_TABLE_DIVISOR):
+        with ndf.coarse_tables(d):
+            assert ndf.table_nodes(ndf.TABLE_NODES) == ndf.TABLE_NODES // d
+            traced[d] = jax.jit(lam).lower(c, a, shapes[0]).compile()  # traced (and built) under the setting
+    for b in shapes:
+        exact = np.log1p(np.asarray(lam(c, jnp.full(c.shape, a), jnp.full(c.shape, b))))
+        for d, tol in ((COARSE_TABLE_DIVISOR, 2e-7), (GRID_TABLE_DIVISOR, 4e-5)):
+            err = np.max(np.abs(np.log1p(np.asarray(traced[d](c, a, b))) - exact))
+            assert tol > err > 1e-13, (lam.__name__, a, b, d, err)  # > 1e-13: the coarse table was used
+        np.testing.assert_allclose(np.log1p(np.asarray(lam(c, a, b))), exact, rtol=0, atol=3e-11)
+
+
 def test_ndf_jvp_finite():
     c = jnp.array([0.0, 1e-300, 1e-12, 1e-3, 0.3, 0.999999, 1.0])
     cases = [

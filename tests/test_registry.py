@@ -24,7 +24,7 @@ from helpers import albedos, box_params, draw_identifiable, fittable, random_pai
 import brdffit.models.microfacet as mf
 from brdffit import metrics
 from brdffit.fit import FitConfig, fit_arrays
-from brdffit.fit.space import coordinates
+from brdffit.fit.space import coordinates, step_work
 from brdffit.measure import measurement_set
 from brdffit.models import REGISTRY, LinearModel, Param, get_model, linear_model, register, unregister
 
@@ -50,7 +50,7 @@ SPARSEST_RECOVERY_CFG = FitConfig(full_stride=(3, 6, 12), coarse_stride=(4, 12, 
 
 
 def recovery_config(model) -> FitConfig:
-    work = model.eval_cost * (len(coordinates(model.fit_space())) + 1)
+    work = step_work(model)
     return RECOVERY_CFG if work < 8 else SPARSE_RECOVERY_CFG if work < 30 else SPARSEST_RECOVERY_CFG
 
 
@@ -149,7 +149,8 @@ def check_recovery(model, seeds=3):
     space = model.fit_space()
     listed = {name for name, _, _ in space.identifiable}
     checked = {
-        n for p, _ in coordinates(space) if not listed or p.name in listed for n in space.model_params_of(p.name)
+        n for p, _ in coordinates(space) if (not listed or p.name in listed) and p.name not in space.jointly_determined
+        for n in space.model_params_of(p.name)
     }
     for truth, row, data in zip(truths, rows, data_f, strict=True):
         rms = float(metrics.ngan_error(jnp.zeros_like(data), jnp.asarray(data), full))
@@ -198,19 +199,7 @@ def test_renders(name):
     check_renders(get_model(name))
 
 
-#: Known failures of the fitter, skipped with their reason (shown by `pytest -ra`): running them costs minutes
-#: of CI for a result known in advance (sgd: 106 s of a 15-min suite, measured).
-KNOWN_RECOVERY_FAILURES = {
-    "sgd": "24 box coordinates (8 RGB shape params): from the tied start grid LM ends at ~11% of the data's RMS "
-    "on its own data (issue 14)",
-}
-
-
-@pytest.mark.parametrize(
-    "name",
-    [pytest.param(n, marks=pytest.mark.skip(reason="known failure: " + KNOWN_RECOVERY_FAILURES[n]))
-     if n in KNOWN_RECOVERY_FAILURES else n for n in FITTABLE],
-)
+@pytest.mark.parametrize("name", FITTABLE)
 def test_recovers_its_own_data(name):
     check_recovery(get_model(name))
 

@@ -35,6 +35,7 @@ import optimistix as optx
 
 from brdffit import metrics
 from brdffit.errors import FitError
+from brdffit.fit import channels
 from brdffit.fit import space as fs
 from brdffit.fit.direct import DirectProblem
 from brdffit.fit.solver import narrow_jacobian, solver
@@ -42,6 +43,12 @@ from brdffit.fit.varpro import Projection, Target, every_kth_bin, target
 from brdffit.measure import MeasurementSet, measurement_set
 from brdffit.models import LinearModel, Model, get_model
 from brdffit.precision import enable_x64, require_x64
+from brdffit.terms.ndf_after_ngan import coarse_tables
+
+#: Tabulated Smith Λ (EPD, Student-t; `brdffit.terms.ndf_after_ngan.coarse_tables`) in the stages that only rank
+#: and seed starts: the start grid with 1/32 of the table nodes (≲ 3e-5 on 1 + Λ), the coarse LM runs with 1/8
+#: (≲ 1e-7); the polish, the albedos and the reported errors use the full tables. A no-op for every other model.
+GRID_TABLE_DIVISOR, COARSE_TABLE_DIVISOR = 32, 8
 
 # ----------------------------------------------------------------------------------------------------------
 # The projected problem
@@ -181,14 +188,9 @@ def _fit_low_e2(proj: Projection, u, params, data, mset: MeasurementSet, config:
     return out, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
 
 
-@functools.lru_cache(maxsize=64)
-def _batch_fitter(model_name: str, config: FitConfig):
-    """The jitted batch fit of one model, compiled once per (model, config, data shapes).
-
-    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f) -> (u, steps, converged, params, (Ngan error, E2)).
-    The measurement sets are arguments, not closed-over constants, so they are not baked into the program.
-    """
-    model = get_model(model_name)
+def _one_fitter(model: Model, config: FitConfig):
+    """fit(data_c (Nc,3), data_f (N,3), mset_c, mset_f) -> (u, steps, converged, params) of one material: the
+    start grid, LM from its best points on the coarse set, the polish on the full set (docs/fitting.md)."""
     space = fs.fit_space(model)
     grid = start_grid(space, config)
     n_starts = space.n_starts if config.n_starts is None else config.n_starts
@@ -202,11 +204,14 @@ def _batch_fitter(model_name: str, config: FitConfig):
         else:
             g = jnp.asarray(grid)
             tg_g = every_kth_bin(tg_c, space.grid_bins)
-            costs = jax.lax.map(lambda u: proj.cost(u, tg_g), g)
+            with coarse_tables(GRID_TABLE_DIVISOR):  # tabulated Λ (EPD, Student-t): the grid only ranks starts
+                costs = jax.lax.map(lambda u: proj.cost(u, tg_g), g)
             costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
-            starts = g[fs.start_order(costs, len(space.params))[: min(n_starts, g.shape[0])]]
+            starts = g[fs.start_order(costs, fs.grid_dims(space))[: min(n_starts, g.shape[0])]]
             # lax.map, not vmap: a batched while_loop runs every start for the longest one's steps
-            us, cs, steps, ok, ss = jax.lax.map(lambda u0: _solve(proj, u0, tg_c, config, config.coarse_ftol), starts)
+            with coarse_tables(COARSE_TABLE_DIVISOR):  # the coarse LM runs only seed the polish
+                us, cs, steps, ok, ss = jax.lax.map(
+                    lambda u0: _solve(proj, u0, tg_c, config, config.coarse_ftol), starts)
             cs = jnp.where(jnp.isfinite(cs), cs, jnp.inf)
             best = jnp.argmin(cs)
             u, n, conv = us[best], steps[best], ok[best]
@@ -220,6 +225,38 @@ def _batch_fitter(model_name: str, config: FitConfig):
         if config.metric == "low-e2":
             params, n2, conv = _fit_low_e2(proj, u, params, data_f, mset_f, config)
             n = n + n2
+        return u, n, conv, params
+
+    return one
+
+
+def _separable_fitter(model: Model, config: FitConfig):
+    """The same signature as `_one_fitter` for a channel-separable model (`FitSpace.separable`): the three
+    channels fitted apart with the model's channel model (brdffit.fit.channels), then assembled."""
+    fit_channel = _one_fitter(channels.channel_model(model), config)
+
+    def one(data_c, data_f, mset_c, mset_f):
+        per = (channels.split_channels(data_c), channels.split_channels(data_f))
+        us, ns, convs, ps = jax.lax.map(lambda d: fit_channel(d[0], d[1], mset_c, mset_f), per)
+        u, params = channels.assemble(model, fs.fit_space(model), us, ps)
+        return u, jnp.sum(ns), jnp.all(convs), params
+
+    return one
+
+
+@functools.lru_cache(maxsize=64)
+def _batch_fitter(model_name: str, config: FitConfig):
+    """The jitted batch fit of one model, compiled once per (model, config, data shapes).
+
+    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f) -> (u, steps, converged, params, (Ngan error, E2)).
+    The measurement sets are arguments, not closed-over constants, so they are not baked into the program.
+    """
+    model = get_model(model_name)
+    space = fs.fit_space(model)
+    fit_one = _separable_fitter(model, config) if space.separable else _one_fitter(model, config)
+
+    def one(data_c, data_f, mset_c, mset_f):
+        u, n, conv, params = fit_one(data_c, data_f, mset_c, mset_f)
         # the table's number: recomputed from the final params through the model's own eval (not the residual)
         # and Löw's E2 on the same set and values, so that a report needs no second pass over the fits
         values = model.eval(model.params_from(params), mset_f.wi, mset_f.wo)

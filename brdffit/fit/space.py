@@ -34,6 +34,14 @@ def n_coordinates(space: FitSpace) -> int:
     return len(coordinates(space))
 
 
+def step_work(model) -> float:
+    """The work of one LM step of a model's fit relative to a closed-form lobe with one coordinate: its lobe's
+    cost per bin (`Model.eval_cost`) times (coordinates + 1), the value and one tangent per coordinate. The
+    report polishes the costliest models on a subset (brdffit.report.build.model_configs) and the recovery tests
+    fit them on sparser sets by this measure."""
+    return model.eval_cost * (n_coordinates(fit_space(model)) + 1)
+
+
 def coordinate_names(space: FitSpace) -> list[str]:
     """'alpha' for a scalar coordinate, 'alpha[r]' / '[g]' / '[b]' for the channels of an RGB one."""
     return [p.name if c is None else f"{p.name}[{'rgb'[c]}]" for p, c in coordinates(space)]
@@ -54,6 +62,15 @@ def to_param(p: Param, u):
     if _is_log(p):
         return jnp.exp(math.log(p.lower) + (math.log(p.upper) - math.log(p.lower)) * u)
     return p.lower + (p.upper - p.lower) * u
+
+
+def from_param(p: Param, value: float) -> float:
+    """The box coordinate of a param value (the inverse of `to_param`), clipped to [0, 1]."""
+    if _is_log(p):
+        u = (math.log(value) - math.log(p.lower)) / (math.log(p.upper) - math.log(p.lower))
+    else:
+        u = (value - p.lower) / (p.upper - p.lower)
+    return min(max(u, 0.0), 1.0)
 
 
 def space_shape(space: FitSpace, u) -> dict:
@@ -78,16 +95,27 @@ def _tie_matrix(space: FitSpace) -> np.ndarray:
     return out
 
 
+def grid_dims(space: FitSpace) -> int:
+    """The number of fit params the start grid spans (`FitSpace.grid_params`, default all)."""
+    return len(space.grid_params) if space.grid_params else len(space.params)
+
+
 def grid(space: FitSpace, total: int) -> np.ndarray:
     """A product grid of starts over the fit params (about `total` points when there are two), spread evenly
-    in each box axis, in box coordinates (n, n_coordinates): an RGB param's channels share each grid value."""
-    d = len(space.params)
-    if d == 0:
+    in each box axis, in box coordinates (n, n_coordinates): an RGB param's channels share each grid value.
+    With `space.grid_params` the grid spans those params and the others sit at their defaults."""
+    if not space.params:
         return np.zeros((1, 0))
+    spanned = [p for p in space.params if not space.grid_params or p.name in space.grid_params]
+    d = len(spanned)
     # `total` per axis pair: 48 points for one param, ~10 per axis for two, 6 per axis for three
     per = max(3, int(round((total * 2 ** (d - 1)) ** (1.0 / d))))
     axes = [np.linspace(0.02, 0.98, per) for _ in range(d)]
-    tied = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
+    points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
+    tied = np.empty((points.shape[0], len(space.params)))
+    start = dict(space.start_values)
+    for j, p in enumerate(space.params):
+        tied[:, j] = points[:, spanned.index(p)] if p in spanned else from_param(p, start.get(p.name, p.default))
     return tied @ _tie_matrix(space).T
 
 

@@ -96,8 +96,17 @@ SGD = register(
         "fitted G1 and modified Schlick F, per-channel shape params (BBM bagher.h).",
         rgb_lobe=True,
         tags=("post-ngan",),
+        # measured: the lobe on the 909,696 standard-set bins takes 193 ms, GGX's 60 ms (2-core CPU, float64)
+        eval_cost=3.2,
         space=FitSpace(
             PARAMS,
+            # the channels are independent problems (every shape param is per channel); the start grid spans the
+            # D shape and F0 (6 × 6 × 6), with the fitted G1 starting as a mild correction (G1(80°) ≈ 0.9: where
+            # it is ≈ 1, its four params have no gradient and LM sends them to the bounds of "no correction")
+            separable=True,
+            grid_params=("alpha", "p", "F0"),
+            start_values=(("F1", 0.1), ("Lambda", 1.0), ("c", 0.1), ("k", 5.0), ("theta0", 0.4)),
+            jointly_determined=("Lambda", "c", "k", "theta0"),
             identifiable=(
                 ("alpha", 0.01, 0.3), ("p", 0.2, 1.2), ("F0", 0.5, 1.5), ("F1", 0.0, 0.5), ("Lambda", 0.5, 3.0),
                 ("c", 0.01, 1.0), ("k", 2.0, 10.0), ("theta0", 0.0, 0.8),

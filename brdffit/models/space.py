@@ -37,10 +37,22 @@ class FitSpace:
       and check that the fit returns them. A coordinate not listed is drawn from the middle half of its box
       axis; when some are listed, the unlisted ones are taken as not determined by the data (e.g. a conductor's
       η, k beside a free RGB reflectance) and only the fit's error is checked for them.
+    - `jointly_determined`: identifiable coordinates that the data determine only together, as one curve (SGD's
+      fitted G1 = 1 + Λ(1 − exp(c (θ − θ0)^k)): its four params trade off along a valley where the error changes
+      by < 1e-6 of the data's RMS for 0.3% changes); the recovery tests draw them from their ranges and check the
+      fit's error, not their values.
     - `degenerate`: why the data leave the coordinates nearly undetermined (a valley of near-equal costs), or
       "" when they are determined; the recovery tests then ask the fit for a small error, not a zero one.
     - `grid_points`, `n_starts`, `grid_bins`: the start strategy (about `grid_points` grid starts, LM from the
       best `n_starts` of them, the grid scored on every `grid_bins`-th bin of the coarse set).
+    - `grid_params`: the fit params the start grid spans (default: all); the others start at their `Param`
+      default. For a model with many shape params whose few leading ones set the lobe (Bagher's SGD: α, p, F0;
+      its fitted G1 and F1 start at a mild correction), a product grid over all of them would be thousands of
+      starts. `start_values` (name, value) sets where such a param starts (default: its `Param` default).
+    - `separable`: every shape param is RGB and channel c of the lobe depends only on channel c of each, so the
+      Ngan error is a sum of three independent one-channel problems; the fitter solves them apart (three fits
+      of one channel's coordinates instead of one of all three channels': a third of the tangents per bin and
+      a block-diagonal problem, `brdffit.fit.engine`).
     """
 
     params: tuple[Param, ...]
@@ -49,10 +61,14 @@ class FitSpace:
     determines: tuple[tuple[str, tuple[str, ...]], ...] = ()
     unreachable: Callable[[dict], list[str]] | None = None
     identifiable: tuple[tuple[str, float, float], ...] = ()
+    jointly_determined: tuple[str, ...] = ()
     degenerate: str = ""
     grid_points: int = 48
     n_starts: int = 3
     grid_bins: int = 1
+    grid_params: tuple[str, ...] = ()
+    start_values: tuple[tuple[str, float], ...] = ()
+    separable: bool = False
 
     def model_params_of(self, coordinate: str) -> tuple[str, ...]:
         """The model params a fit coordinate sets (itself when it is one)."""

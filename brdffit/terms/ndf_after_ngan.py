@@ -9,6 +9,8 @@ docs/models.md, "Models after Ngan".
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import math
 
 import jax
@@ -106,6 +108,30 @@ def _x_hi_student_t(gamma):
 #: uses this many (each node is a 256-point quadrature), the Student-t twice as many (its span is longer).
 TABLE_NODES = 4096
 _X_LO = math.log(1e-6)
+#: the fewest nodes a coarse table (`coarse_tables`) is built with
+MIN_COARSE_NODES = 64
+_NODE_DIVISOR = contextvars.ContextVar("brdffit_lambda_table_divisor", default=1)
+
+
+@contextlib.contextmanager
+def coarse_tables(divisor: int):
+    """Trace-time setting: Λ tables of code traced inside the block get 1/`divisor` of their nodes (at least
+    `MIN_COARSE_NODES`). The fitter's start grid and coarse LM runs only rank and seed starts, so they trace
+    their costs under it (brdffit.fit.engine, docs/fitting.md); the polish and every reported number use the full
+    tables. Cubic interpolation error scales as h⁴: 1/8 of the nodes gives ≲ 1e-7 relative on 1 + Λ, 1/32 ≲ 3e-5
+    (tests/test_models_post_ngan.py). It acts when a function is traced, so it must enclose the tracing (inside
+    a `jax.jit`-ed function, around the call of the traced code), not a call of an already compiled one."""
+    token = _NODE_DIVISOR.set(int(divisor))
+    try:
+        yield
+    finally:
+        _NODE_DIVISOR.reset(token)
+
+
+def table_nodes(nodes: int) -> int:
+    """The node count a table of `nodes` nodes gets under the current `coarse_tables` setting."""
+    d = _NODE_DIVISOR.get()
+    return nodes if d <= 1 else max(nodes // d, MIN_COARSE_NODES)
 
 
 def _log_cot(c):
@@ -157,7 +183,7 @@ def _scaled_lambda(cos_t, scale, shape, lam_nu, x_hi_fn, nodes):
     c = jnp.where(m, c0, 0.5)
     x = _log_cot(c) - jnp.log(scale)
     if jnp.ndim(scale) == 0 and jnp.ndim(shape) == 0:
-        lam = tabulated_lambda(lam_nu, shape, jax.lax.stop_gradient(x_hi_fn(shape)), x, nodes)
+        lam = tabulated_lambda(lam_nu, shape, jax.lax.stop_gradient(x_hi_fn(shape)), x, table_nodes(nodes))
     else:
         normal = ~jnp.isfinite(x)
         lam = jnp.where(normal, 0.0, lam_nu(jnp.where(normal, 0.0, x), shape))
