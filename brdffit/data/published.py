@@ -284,6 +284,18 @@ def fit_metric(fit: PublishedFit) -> str | None:
     return BAGHER_METRIC if fit.model == "Bagher" else None
 
 
+def source_label(fit: PublishedFit) -> str:
+    """The publication a fit comes from, as the report names it: "Ngan et al. 2005", "Löw et al. 2012 E1" /
+    "Löw et al. 2012 E2" (by the metric of the file), "Bagher et al. 2012"; the file's stem for other classes."""
+    if fit.model in NGAN_CLASSES:
+        return "Ngan et al. 2005"
+    if fit.model in LOW_CLASSES:
+        return "Löw et al. 2012 " + ("E1" if fit_metric(fit) == "ngan" else "E2")
+    if fit.model == "Bagher":
+        return "Bagher et al. 2012"
+    return Path(fit.path).stem
+
+
 def to_registry(fit: PublishedFit) -> tuple[str, dict] | None:
     """(registry model name, params) for a published fit — params name -> float or [r, g, b], with `kd` from
     the Lambertian albedo (0 without one) — or None for a class that has no registry model. Ngan's and Löw's
@@ -322,6 +334,7 @@ class PublishedSet(dict):
         self.where: dict[tuple[str, str], str] = {}
         self.by_metric: dict[str, dict[tuple[str, str], dict]] = {}
         self.sources: dict[tuple[str, str, str], str] = {}
+        self.labels: dict[tuple[str, str, str], str] = {}  # (material, model, metric) -> `source_label`
 
 
 def load_published(directory) -> PublishedSet:
@@ -350,6 +363,7 @@ def load_published(directory) -> PublishedSet:
                 )
             table[key] = mapped[1]
             out.sources[key + (metric,)] = fit.where
+            out.labels[key + (metric,)] = source_label(fit)
             if metric == "ngan":
                 out[key] = mapped[1]
                 out.where[key] = fit.where

@@ -38,6 +38,8 @@ class ReportContent:
     timing: dict  # seconds per stage ("fit", "eval", "figures", "render", "wall", "cpu"), "load", "new_fits",
     #               "seeded", "config" and "model_configs" (the FitConfigs of the fits)
     machine: dict  # platform, cpu, cpu_count, usable_cpus, python, jax, devices
+    later: list = ()  # table.later_comparison(table): the published fits after Ngan; () without them
+    later_above: list = ()  # table.later_above(table)
     published_dir: object = None  # the folder of published .fit files, None without one
     render_size: tuple | None = None  # (pixels, spp or None: converged) of the sphere renders; None: not rendered
 
@@ -55,13 +57,15 @@ def document(c: ReportContent) -> Doc:
     d = Doc()
     _header(d, c)
     d.h(2, "Conclusions")
-    d.ul(prose.conclusions(c.table, c.summary, c.half_mirror, c.two_lobe, c.published, c.two_lobe_pair))
+    d.ul(prose.conclusions(c.table, c.summary, c.half_mirror, c.two_lobe, c.published, c.two_lobe_pair, c.later))
     _data_section(d, c)
     _summary_section(d, c)
     _half_mirror_section(d, c)
     _two_lobe_section(d, c)
     if c.with_published:
         _published_section(d, c)
+    if c.later:
+        _later_section(d, c)
     _bad_fits_section(d, c)
     _materials_section(d, c)
     _all_errors_section(d, c)
@@ -193,6 +197,39 @@ def _published_section(d: Doc, c: ReportContent) -> None:
     missing = sorted({m for m in table.materials} - {k[0] for k in table.published})
     if missing:
         d.p(f"No published fits for {len(missing)} material(s): {', '.join(missing)}.")
+
+
+METRIC_NAMES = {"ngan": "Ngan error (Löw E1)", "low-e2": "Löw E2"}
+
+
+def _later_section(d: Doc, c: ReportContent) -> None:
+    d.h(2, "Published fits after Ngan: Löw et al. 2012 and Bagher et al. 2012")
+    d.p("Löw et al. 2012 published per-material fits of four models, each fitted once with their E1 (the "
+        "cosine-weighted L2 of Ngan et al., our Ngan error) and/or once with their E2 (the cosine-weighted log "
+        "error); Bagher et al. 2012 published SGD fits without stating the error they minimised. Each published "
+        "fit is scored on the same data with the metric it was fitted with, against our fit of the same model "
+        "made with that metric as its objective: our Ngan-error fit (params.jsonl) for E1, our E2-objective fit "
+        "(params-e2.jsonl) for E2. Bagher's fits are scored both ways. Ours/published < 1 means our fit is better.")
+    d.table(["published set", "model", "scored with", "n", "median ours", "median published", "ours/published",
+             "ours > published"],
+            [[r["source"], r["model"], METRIC_NAMES[r["metric"]], r["n"], fmt(r["median_ours"]),
+              fmt(r["median_published"]), fmt(r["ratio"], 3), r["worse"]] for r in c.later],
+            ["l", "l", "l"] + ["r"] * 5)
+    if c.figures.get("later"):
+        d.img(c.rel(c.figures["later"]), "Our error vs the published params' error per material, per published set "
+              "and metric; below the diagonal: ours lower.")
+    d.h(3, "Where ours is higher than a published fit after Ngan")
+    above = c.later_above
+    if above:
+        d.p(f"{len(above)} (material, published set, metric) case(s); the explanation is derived from the two "
+            "parameter sets.")
+        d.table(["material", "published set", "model", "scored with", "ours", "published", "ours above by",
+                 "explanation"],
+                [[r["material"], r["source"], r["model"], METRIC_NAMES[r["metric"]], fmt(r["ours"]),
+                  fmt(r["published"]), pct(r["excess"]), r["why"]] for r in above],
+                ["l", "l", "l", "l", "r", "r", "r", "l"])
+    else:
+        d.p("None: on every material, published set and metric our fit is at least as good.")
 
 
 def _bad_fits_section(d: Doc, c: ReportContent) -> None:

@@ -232,6 +232,36 @@ def published_scatter(pub_models, materials, errors, published, published_gb, pa
     return save(fig, path)
 
 
+def later_scatter(table, rows, path) -> Path | None:
+    """Per published set after Ngan and scoring metric (`table.later_comparison` rows): our error (y) vs the
+    published params' error (x), one point per material."""
+    from brdffit.report.table import later_pairs
+
+    rows = [r for r in rows if r["n"]]
+    if not rows:
+        return None
+    ncol = min(4, len(rows))
+    nrow = -(-len(rows) // ncol)
+    fig = Figure(figsize=(3.4 * ncol + 0.3, 3.5 * nrow + 0.6), layout="constrained")
+    axes = fig.subplots(nrow, ncol, squeeze=False)
+    for ax in axes.ravel()[len(rows):]:
+        ax.axis("off")
+    for ax, r in zip(axes.ravel(), rows, strict=False):
+        _, ours, pub, _ = later_pairs(table, r["source"], r["model"], r["metric"])
+        ax.scatter(pub, ours, s=12, color="tab:blue", edgecolor="none")
+        _diagonal_log_axes(ax, np.concatenate([ours, pub]), "0.3")
+        metric = "E1" if r["metric"] == "ngan" else "E2"
+        ax.set_title(f"{r['source'].replace(' et al.', '')}: {r['model']}\n{metric}; ours lower on "
+                     f"{int(np.sum(ours <= pub))}/{len(ours)}", fontsize=9)
+        ax.set_xlabel(f"published params' {metric}", fontsize=9)
+        ax.set_ylabel(f"our fit's {metric}", fontsize=9)
+        ax.grid(alpha=0.3, which="both")
+    fig.suptitle("Our fits vs the published fits after Ngan (Löw et al. 2012, Bagher et al. 2012)\nsame data; each "
+                 "scored with the metric it was fitted with (Bagher's: both); below the diagonal: ours lower",
+                 fontsize=10.5)
+    return save(fig, path)
+
+
 # ---------------------------------------------------------------------------------------------------------
 # Per-material figures
 

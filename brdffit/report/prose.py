@@ -41,7 +41,7 @@ METRIC_TEXT = (
 )
 
 
-def conclusions(table, summ, hm, gain, pubcmp, pair=None) -> list[str]:
+def conclusions(table, summ, hm, gain, pubcmp, pair=None, latercmp=()) -> list[str]:
     out = []
     by = sorted(summ, key=rank_key)
     first, second = by[0], by[1] if len(by) > 1 else None
@@ -102,6 +102,15 @@ def conclusions(table, summ, hm, gain, pubcmp, pair=None) -> list[str]:
                    "median ratio ours/published per model: "
                    + ", ".join(f"{r['model']} {r['ratio']:.3g} ({r['ratio_gb']:.3g} rescaled)" for r in pubcmp)
                    + ".")
+    if latercmp:
+        tot = sum(r["n"] for r in latercmp)
+        worse = sum(r["worse"] for r in latercmp)
+        parts = [f"{r['source'].replace(' et al.', '')} {r['model']} {'E1' if r['metric'] == 'ngan' else 'E2'} "
+                 f"{r['ratio']:.3g}" for r in latercmp]
+        out.append(f"Against the published fits after Ngan (Löw et al. 2012 E1/E2, Bagher et al. 2012), each scored "
+                   f"with the metric it was fitted with and against our fit made with that metric: ours is higher on "
+                   f"{worse} of {tot} (material, model, metric) cases; median ratio ours/published: "
+                   + ", ".join(parts) + ".")
     return out
 
 

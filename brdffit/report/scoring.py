@@ -55,41 +55,52 @@ def _scorer():
     return score
 
 
-def scored_on_standard_set(rec: dict) -> bool:
+def scored_on_standard_set(rec: dict, metric: str = "ngan") -> bool:
     """Whether a record's own `error` and `e2` are its errors on the standard set: it says it was fitted with
-    the Ngan objective and a full set of stride (1, 1, 1) (`settings`), and carries both numbers."""
+    the `metric` objective and a full set of stride (1, 1, 1) (`settings`), and carries both numbers."""
     cfg = (rec.get("settings") or {}).get("config") or {}
     return (
         list(cfg.get("full_stride", ())) == [1, 1, 1]
-        and cfg.get("metric") == "ngan"
+        and cfg.get("metric") == metric
         and all(isinstance(rec.get(k), int | float) and math.isfinite(rec[k]) for k in ("error", "e2"))
     )
 
 
-def evaluate(table: Table, materials, published: dict | None, stream=None) -> None:
-    """Fill the standard-set columns of `table`: the Ngan error and E2 of every fit and the errors of the
-    published params (as given and G, B rescaled). A fit made on the standard set brings both numbers in its
-    record (`scored_on_standard_set`); only the others (subset or E2-objective fits, records of older versions)
-    and the published params are evaluated here, one standard-set sampling per material that needs one."""
+def evaluate(table: Table, materials, published: dict | None, stream=None, later=None) -> None:
+    """Fill the standard-set columns of `table`: the Ngan error and E2 of every fit, the E2 of every
+    E2-objective fit (`table.e2_records`), the errors of the Ngan et al. 2005 published params (as given and G, B
+    rescaled) and both errors of the published fits after Ngan (`later`: (material, model, label, metric, params,
+    where) tuples, into `table.later`). A fit made on the standard set brings its numbers in its record
+    (`scored_on_standard_set`); only the others (subset fits, records of older versions) and the published params
+    are evaluated here, one standard-set sampling per material that needs one."""
     import jax.numpy as jnp
 
     from brdffit.measure import standard_set
 
     mset = standard_set()
     score = _scorer()
+    later_of = {}
+    for entry in later or ():
+        later_of.setdefault(entry[0], []).append(entry)
     for i, mat in enumerate(materials):
-        todo = []
+        todo, todo_e2 = [], []
         for model in table.models:
             rec = table.records.get((mat.name, model))
-            if rec is None:
-                continue
-            if scored_on_standard_set(rec):
-                table.ngan[(mat.name, model)] = float(rec["error"])
-                table.e2[(mat.name, model)] = float(rec["e2"])
-            else:
-                todo.append((model, rec))
+            if rec is not None:
+                if scored_on_standard_set(rec):
+                    table.ngan[(mat.name, model)] = float(rec["error"])
+                    table.e2[(mat.name, model)] = float(rec["e2"])
+                else:
+                    todo.append((model, rec))
+            rec = table.e2_records.get((mat.name, model))
+            if rec is not None:
+                if scored_on_standard_set(rec, "low-e2"):
+                    table.e2_fit[(mat.name, model)] = float(rec["e2"])
+                else:
+                    todo_e2.append((model, rec))
         pubs = [(model, params) for (pm, model), params in (published or {}).items() if pm == mat.name]
-        if not todo and not pubs:
+        later_here = later_of.get(mat.name, [])
+        if not todo and not todo_e2 and not pubs and not later_here:
             continue
         if stream is not None:
             stream.write(f"\rscoring on the standard set: {i + 1}/{len(materials)} {mat.name:<30}")
@@ -99,6 +110,9 @@ def evaluate(table: Table, materials, published: dict | None, stream=None) -> No
             ngan, e2, _, _ = score(_model_values(model, rec["params"], mset), data, mset)
             table.ngan[(mat.name, model)] = float(ngan)
             table.e2[(mat.name, model)] = float(e2)
+        for model, rec in todo_e2:
+            _, e2, _, _ = score(_model_values(model, rec["params"], mset), data, mset)
+            table.e2_fit[(mat.name, model)] = float(e2)
         for model, params in pubs:
             pm = mat.name
             ngan, _, gb, scale = score(_model_values(model, params, mset), data, mset)
@@ -106,5 +120,9 @@ def evaluate(table: Table, materials, published: dict | None, stream=None) -> No
             table.published_gb[(pm, model)] = float(gb)
             table.channel_scale[(pm, model)] = tuple(float(s) for s in np.asarray(scale))
             table.published_params[(pm, model)] = params
+        for _, model, label, metric, params, where in later_here:
+            ngan, e2, _, _ = score(_model_values(model, params, mset), data, mset)
+            table.later[(mat.name, model, label)] = {"metric": metric, "ngan": float(ngan), "e2": float(e2),
+                                                     "params": params, "where": where}
     if stream is not None:
         stream.write("\n")

@@ -47,6 +47,11 @@ class Table:
     published_gb: dict = field(default_factory=dict)  # -> same with G, B × scoring.GB_SCALE
     published_params: dict = field(default_factory=dict)
     channel_scale: dict = field(default_factory=dict)  # -> least-squares per-channel scale of the published fit
+    e2_records: dict = field(default_factory=dict)  # (material, model) -> our fit made with the Löw E2 objective
+    e2_fit: dict = field(default_factory=dict)  # -> that fit's E2 on the standard set
+    # (material, model, source label) -> a published fit after Ngan et al. 2005 (Löw E1/E2, Bagher): "metric" it
+    # was fitted with (None: not stated), its "ngan" error and "e2" on the standard set, "params", "where"
+    later: dict = field(default_factory=dict)
 
     def column(self, model: str, kind: str = "ngan") -> np.ndarray:
         d = getattr(self, kind)
@@ -193,7 +198,13 @@ def _shape_text(model_name: str, params: dict) -> str:
 
     model = get_model(model_name)
     names = [p.name for p in getattr(model, "shape_params", ())]
-    return ", ".join(f"{n} {float(params[n]):.3g}" for n in names if n in params and not isinstance(params[n], list))
+
+    def value(v) -> str:
+        if isinstance(v, list | tuple):
+            return "[" + ", ".join(f"{float(x):.3g}" for x in v) + "]"
+        return f"{float(v):.3g}"
+
+    return ", ".join(f"{n} {value(params[n])}" for n in names if n in params)
 
 
 def _outside_bounds(model_name: str, params: dict) -> list[str]:
@@ -210,6 +221,28 @@ def _outside_bounds(model_name: str, params: dict) -> list[str]:
     return outside_bounds(tuple(model.shape_params), values)
 
 
+def _explain(model: str, rec: dict, published_params: dict, rel: float) -> str:
+    """Why our fit's error is above a published fit's, from the two parameter sets: a bound our fit stopped at,
+    published params our space cannot reach, LM not converged, a flat objective, or another local minimum."""
+    why = []
+    if rec.get("at_bound"):
+        vals = ", ".join(f"{n} = {float(rec['params'][n]):.3g}" for n in rec["at_bound"]
+                         if n in rec["params"] and not isinstance(rec["params"][n], list))
+        why.append(f"our fit stopped at a bound ({vals or ', '.join(rec['at_bound'])})")
+    outside = _outside_bounds(model, published_params)
+    if outside:
+        why.append("published " + "; ".join(outside))
+    if not rec.get("converged"):
+        why.append(f"our LM did not converge ({rec.get('iterations')} iterations)")
+    if not why:
+        if rel < 0.01:
+            why.append(f"within {rel:.2%}: the optimiser's tolerance on a flat objective")
+        else:
+            why.append(f"another local minimum: published {_shape_text(model, published_params)} vs ours "
+                       f"{_shape_text(model, rec['params'])}")
+    return "; ".join(why)
+
+
 def ours_above_published(table: Table) -> list[dict]:
     """Every (material, model) where our error is above the published params' (as given or G, B rescaled),
     with an explanation computed from the two fits."""
@@ -224,23 +257,66 @@ def ours_above_published(table: Table) -> list[dict]:
             continue
         rec = table.records[(mat, model)]
         pp = table.published_params[(mat, model)]
-        why = []
-        if rec.get("at_bound"):
-            vals = ", ".join(f"{n} = {float(rec['params'][n]):.3g}" for n in rec["at_bound"]
-                             if n in rec["params"] and not isinstance(rec["params"][n], list))
-            why.append(f"our fit stopped at a bound ({vals or ', '.join(rec['at_bound'])})")
-        outside = _outside_bounds(model, pp)
-        if outside:
-            why.append("published " + "; ".join(outside))
-        if not rec.get("converged"):
-            why.append(f"our LM did not converge ({rec.get('iterations')} iterations)")
         rel = ours / ref - 1.0
-        if not why:
-            if rel < 0.01:
-                why.append(f"within {rel:.2%}: the optimiser's tolerance on a flat objective")
-            else:
-                why.append(f"another local minimum: published {_shape_text(model, pp)} vs ours "
-                           f"{_shape_text(model, rec['params'])}")
         rows.append({"material": mat, "model": model, "ours": ours, "published": pub, "published_gb": gb,
-                     "excess": rel, "why": "; ".join(why)})
+                     "excess": rel, "why": _explain(model, rec, pp, rel)})
+    return rows
+
+
+# ------------------------------------------------------------ published fits after Ngan (Löw 2012, Bagher 2012)
+
+#: the report's order of the published sets after Ngan et al. 2005 (`brdffit.data.published.source_label`)
+LATER_SOURCES = ("Löw et al. 2012 E1", "Löw et al. 2012 E2", "Bagher et al. 2012")
+
+
+def later_pairs(table: Table, label: str, model: str, metric: str):
+    """(materials, ours, published, our records) of one published set under one metric: the Ngan error of our
+    Ngan fit, or the E2 of our E2-objective fit, against the published params' same error."""
+    ours_d, recs, key = ((table.ngan, table.records, "ngan") if metric == "ngan"
+                         else (table.e2_fit, table.e2_records, "e2"))
+    mats = [m for m in table.materials if (m, model, label) in table.later
+            and np.isfinite(ours_d.get((m, model), np.nan))]
+    ours = np.array([ours_d[(m, model)] for m in mats], dtype=float)
+    pub = np.array([table.later[(m, model, label)][key] for m in mats], dtype=float)
+    return mats, ours, pub, [recs[(m, model)] for m in mats]
+
+
+def later_groups(table: Table) -> list[tuple[str, str, str | None, str]]:
+    """(source label, model, metric the published fits were made with, metric they are scored with) for every
+    published set after Ngan in `table.later`: a set is scored with the metric it was fitted with, and a set
+    whose metric is not stated (Bagher et al. 2012) with both the Ngan error and E2."""
+    seen = sorted({(label, model, e["metric"]) for (_, model, label), e in table.later.items()},
+                  key=lambda g: (LATER_SOURCES.index(g[0]) if g[0] in LATER_SOURCES else len(LATER_SOURCES),
+                                 g[0], g[1]))
+    return [(label, model, fitted, metric) for label, model, fitted in seen
+            for metric in ([fitted] if fitted else ["ngan", "low-e2"])]
+
+
+def later_comparison(table: Table) -> list[dict]:
+    """Per published set after Ngan and scoring metric: n, medians of ours and published, the median ratio
+    ours/published and the number of materials where ours is higher."""
+    rows = []
+    for label, model, fitted, metric in later_groups(table):
+        mats, ours, pub, _ = later_pairs(table, label, model, metric)
+        if not mats:
+            continue
+        rows.append({"source": label, "model": model, "fitted": fitted, "metric": metric, "n": len(mats),
+                     "median_ours": float(np.median(ours)), "median_published": float(np.nanmedian(pub)),
+                     "ratio": float(np.nanmedian(ours / pub)), "worse": int(np.sum(ours > pub))})
+    return rows
+
+
+def later_above(table: Table) -> list[dict]:
+    """Every (material, published set, metric) after Ngan where our error is above the published params', with
+    an explanation computed from the two fits."""
+    rows = []
+    for label, model, _, metric in later_groups(table):
+        mats, ours, pub, recs = later_pairs(table, label, model, metric)
+        for mat, o, p, rec in zip(mats, ours, pub, recs, strict=True):
+            if not o > p:
+                continue
+            rel = o / p - 1.0
+            rows.append({"material": mat, "source": label, "model": model, "metric": metric, "ours": float(o),
+                         "published": float(p), "excess": rel,
+                         "why": _explain(model, rec, table.later[(mat, model, label)]["params"], rel)})
     return rows
