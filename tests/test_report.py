@@ -192,3 +192,16 @@ def test_model_option_spellings_and_defaults_in_help():
     for action in parser._actions:
         if action.help not in (None, argparse.SUPPRESS) and action.dest != "help":
             assert "(default:" in action.help, action.dest
+
+
+def test_default_set_has_every_model_after_ngan():
+    """The report's default set: the Ngan et al. 2005 fitted models, ggx2 and every model after Ngan (≥ 20)."""
+    from brdffit.models import REGISTRY
+    from brdffit.report.build import default_models
+
+    models = default_models()
+    assert len(models) >= 20 and len(set(models)) == len(models)
+    assert {n for n, m in REGISTRY.items() if "post-ngan" in m.tags or m.fitted} | {"ggx2"} == set(models)
+    for name in ("low-smooth", "low-microfacet", "low-cook-torrance", "low-ashikhmin-shirley", "sgd", "student-t",
+                 "epd", "ward-gmd"):
+        assert name in models

@@ -16,7 +16,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="MERL .binary, NBRDF .h5, a directory of those, or synthetic:NAME / synthetic:all "
                              "(default: synthetic:all)")
     parser.add_argument("--published", metavar="DIR",
-                        help="folder of published .fit files (Ngan et al. 2005): compare their params' errors "
+                        help="folder of published .fit files (Ngan et al. 2005, Löw et al. 2012, Bagher et al. "
+                             "2012): compare their params' errors, each set under the metric it was fitted with "
                              "(default: no comparison)")
     parser.add_argument("--out", metavar="DIR", default=None,
                         help=f"output folder (default: {DEFAULT_OUT} without DATA, else ./report)")
@@ -26,8 +27,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "<out>/params.jsonl)")
     parser.add_argument("--model", action="append", metavar="NAME", default=None,
                         help="model to fit and compare (repeatable; `brdffit models` lists them); 'default' = the "
-                             "default set (default: the Ngan et al. 2005 fitted models and those tagged 'report', "
-                             "e.g. ggx2)")
+                             "default set (default: the Ngan et al. 2005 fitted models, those tagged 'report' (ggx2) "
+                             "and the models after Ngan (tag post-ngan), 20 in all)")
     # the spelling before --model: kept so older command lines still run
     parser.add_argument("--models", nargs="+", action="extend", dest="model", metavar="NAME", help=argparse.SUPPRESS)
     parser.add_argument("--show", nargs="+", metavar="MATERIAL", default=None,

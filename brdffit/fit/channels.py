@@ -19,7 +19,6 @@ import jax.numpy as jnp
 
 from brdffit.models import LinearModel
 from brdffit.models.base import linear_model
-from brdffit.models.space import FitSpace
 
 
 @functools.cache
@@ -51,12 +50,10 @@ def split_channels(data):
     return jnp.stack([jnp.broadcast_to(data[:, c : c + 1], data.shape) for c in range(3)])
 
 
-def assemble(model: LinearModel, space: FitSpace, us, params: dict) -> tuple[jnp.ndarray, dict]:
+def assemble(us, params: dict) -> tuple[jnp.ndarray, dict]:
     """The model's box coordinates and params from the three channel fits: `us` (3, p) and `params` (each
     value (3,) for a shape param, (3, 3) for an albedo: channel fit × its equal channels). Coordinates follow
     `brdffit.fit.space.coordinates` (param-major, channel-minor)."""
     u = jnp.transpose(us).reshape(-1)
-    out = {}
-    for name, v in params.items():
-        out[name] = v if v.ndim == 1 else jnp.diagonal(v)  # an albedo: channel c of the channel-c fit
+    out = {name: v if v.ndim == 1 else jnp.diagonal(v) for name, v in params.items()}  # albedo: channel c of fit c
     return u, out

@@ -238,7 +238,7 @@ def _separable_fitter(model: Model, config: FitConfig):
     def one(data_c, data_f, mset_c, mset_f):
         per = (channels.split_channels(data_c), channels.split_channels(data_f))
         us, ns, convs, ps = jax.lax.map(lambda d: fit_channel(d[0], d[1], mset_c, mset_f), per)
-        u, params = channels.assemble(model, fs.fit_space(model), us, ps)
+        u, params = channels.assemble(us, ps)
         return u, jnp.sum(ns), jnp.all(convs), params
 
     return one

@@ -41,7 +41,7 @@ def _plain_log(ax, x: bool = True, y: bool = True) -> None:
         if not on:
             continue
         decades = np.log10(max(lims) / max(min(lims), 1e-300))
-        subs = (1.0, 2.0, 5.0) if decades <= 2.5 else (1.0,)
+        subs = (1.0, 1.5, 2.0, 3.0, 5.0, 7.0) if decades < 1.0 else (1.0, 2.0, 5.0) if decades <= 2.5 else (1.0,)
         axis.set_major_locator(ticker.LogLocator(10.0, subs=subs))
         axis.set_major_formatter(fmt)
         axis.set_minor_formatter(ticker.NullFormatter())
@@ -108,9 +108,9 @@ def sorted_errors(materials, errors: dict, models, sort_model: str, style, path)
         ax.plot(x, y, color=col, marker=st["marker"], ms=ms, lw=lw, alpha=1.0 if top else 0.85, zorder=10 if top else 2,
                 ls="--" if m == "lambert" else "-",
                 markevery=max(1, n // 25), label=f"{m} (median {medians[m]:.3g})", gid=f"sorted:{m}")
-    for i, m, v in clipped:
+    for j, (i, m, v) in enumerate(sorted(clipped)):  # stacked, so that labels of neighbouring points do not overlap
         ax.plot([i], [floor], marker="v", ms=9, color="black" if m == sort_model else style[m]["color"], zorder=11)
-        ax.annotate(f"{m}: {v:.1e} (below the axis)", (i, floor), xytext=(8, 26), textcoords="offset points",
+        ax.annotate(f"{m}: {v:.1e} (below the axis)", (i, floor), xytext=(8, 26 + 17 * j), textcoords="offset points",
                     fontsize=8, zorder=12, bbox={"fc": "white", "ec": "0.6", "alpha": 0.9, "pad": 2},
                     arrowprops={"arrowstyle": "-", "color": "0.5", "lw": 0.8})
     ax.set_yscale("log")

@@ -1,0 +1,63 @@
+"""Channel-separable fits (brdffit.fit.channels, docs/fitting.md "Separable channels"): the channel model is the
+model's own lobe on one channel, the three channel problems add up to the model's error, and the assembled params
+are in the fitter's coordinate order."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from helpers import draw_identifiable, random_pairs
+
+from brdffit import metrics
+from brdffit.fit import channels
+from brdffit.fit import space as fs
+from brdffit.measure import measurement_set
+from brdffit.models import get_model
+
+
+def test_channel_model_is_the_lobe_on_one_channel():
+    sgd = get_model("sgd")
+    one = channels.channel_model(sgd)
+    assert one.fit_space().params == tuple(dataclasses.replace(p, rgb=False) for p in sgd.fit_space().params)
+    assert not one.rgb_lobe and not one.fit_space().separable
+    truth = draw_identifiable(sgd, np.random.default_rng(3))
+    wi, wo = (jnp.asarray(a) for a in random_pairs(500, seed=5))
+    full = np.asarray(sgd.eval(sgd.params_from(truth), wi, wo))
+    for c in range(3):
+        p = {k: (v[c] if isinstance(v, list) else v) for k, v in truth.items()}
+        p = one.params_from({**p, "kd": [truth["kd"][c]] * 3, "ks": [truth["ks"][c]] * 3})
+        v = np.asarray(one.eval(p, wi, wo))
+        np.testing.assert_allclose(v, np.repeat(full[:, c : c + 1], 3, axis=1), rtol=1e-13, atol=1e-300)
+
+
+def test_channel_errors_add_up_to_the_model_error():
+    """E² = Σ_c E_c² / 3, E_c the Ngan error of the data's channel c copied into all three (what each channel fit
+    minimises)."""
+    mset = measurement_set((3, 8, 16))
+    sgd = get_model("sgd")
+    rng = np.random.default_rng(4)
+    data = jnp.asarray(sgd.eval(sgd.params_from(draw_identifiable(sgd, rng)), mset.wi, mset.wo))
+    model = jnp.asarray(sgd.eval(sgd.params_from(draw_identifiable(sgd, rng)), mset.wi, mset.wo))
+    per = [float(metrics.ngan_error(m, d, mset)) ** 2
+           for m, d in zip(channels.split_channels(model), channels.split_channels(data), strict=True)]
+    assert float(metrics.ngan_error(model, data, mset)) ** 2 == pytest.approx(sum(per) / 3, rel=1e-12)
+
+
+def test_assemble_orders_coordinates_like_the_fitter():
+    space = get_model("sgd").fit_space()
+    p = len(space.params)
+    us = jnp.arange(3 * p, dtype=float).reshape(3, p)  # (channel fit, its coordinate)
+    u, params = channels.assemble(us, {"alpha": jnp.array([1.0, 2.0, 3.0]), "ks": jnp.eye(3) * 7.0})
+    names = fs.coordinate_names(space)
+    assert names[:3] == ["alpha[r]", "alpha[g]", "alpha[b]"]
+    np.testing.assert_array_equal(np.asarray(u)[:3], [us[0, 0], us[1, 0], us[2, 0]])
+    np.testing.assert_array_equal(np.asarray(params["ks"]), [7.0, 7.0, 7.0])
+    np.testing.assert_array_equal(np.asarray(params["alpha"]), [1.0, 2.0, 3.0])
+
+
+def test_a_model_with_shared_shape_params_is_not_separable():
+    with pytest.raises(ValueError, match="not channel-separable"):
+        channels.channel_model(get_model("ggx"))
