@@ -202,17 +202,23 @@ def two_lobes(materials, errors: dict, classes: dict, path, one: str, two: str) 
     return save(fig, path)
 
 
+def _panel_grid(n: int):
+    """A figure with n square scatter panels, at most 4 per row (the unused cells blank): (fig, axes 2-D)."""
+    ncol = min(4, n)
+    nrow = -(-n // ncol)
+    fig = Figure(figsize=(3.4 * ncol + 0.3, 3.5 * nrow + 0.6), layout="constrained")
+    axes = fig.subplots(nrow, ncol, squeeze=False)
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    return fig, axes
+
+
 def published_scatter(pub_models, materials, errors, published, published_gb, path) -> Path | None:
     """Per Ngan model: our error (y) vs the published params' error (x), raw and with G, B rescaled."""
     panels = [m for m in pub_models if any((k, m) in published and (k, m) in errors for k in materials)]
     if not panels:
         return None
-    ncol = min(4, len(panels))
-    nrow = -(-len(panels) // ncol)
-    fig = Figure(figsize=(3.4 * ncol + 0.3, 3.5 * nrow + 0.5), layout="constrained")
-    axes = fig.subplots(nrow, ncol, squeeze=False)
-    for ax in axes.ravel()[len(panels):]:
-        ax.axis("off")
+    fig, axes = _panel_grid(len(panels))
     for ax, model in zip(axes.ravel(), panels, strict=False):
         mats = [k for k in materials if (k, model) in published and np.isfinite(errors.get((k, model), np.nan))]
         ours = np.array([errors[(k, model)] for k in mats])
@@ -240,12 +246,7 @@ def later_scatter(table, rows, path) -> Path | None:
     rows = [r for r in rows if r["n"]]
     if not rows:
         return None
-    ncol = min(4, len(rows))
-    nrow = -(-len(rows) // ncol)
-    fig = Figure(figsize=(3.4 * ncol + 0.3, 3.5 * nrow + 0.6), layout="constrained")
-    axes = fig.subplots(nrow, ncol, squeeze=False)
-    for ax in axes.ravel()[len(rows):]:
-        ax.axis("off")
+    fig, axes = _panel_grid(len(rows))
     for ax, r in zip(axes.ravel(), rows, strict=False):
         _, ours, pub, _ = later_pairs(table, r["source"], r["model"], r["metric"])
         ax.scatter(pub, ours, s=12, color="tab:blue", edgecolor="none")
