@@ -103,7 +103,8 @@ def grid_dims(space: FitSpace) -> int:
 def grid(space: FitSpace, total: int) -> np.ndarray:
     """A product grid of starts over the fit params (about `total` points when there are two), spread evenly
     in each box axis, in box coordinates (n, n_coordinates): an RGB param's channels share each grid value.
-    With `space.grid_params` the grid spans those params and the others sit at their defaults."""
+    With `space.grid_params` the grid spans those params and the others sit at their `space.start_values`
+    (else their `Param` default)."""
     if not space.params:
         return np.zeros((1, 0))
     spanned = [p for p in space.params if not space.grid_params or p.name in space.grid_params]

@@ -310,11 +310,7 @@ def build_report(
 
     # ---- figures
     t0 = time.perf_counter()
-    figs, per_mat = _figures(table, materials, best, hm, pubcmp, chosen, figdir)
-    if latercmp:
-        from brdffit.report import figures as rf
-
-        figs["later"] = rf.later_scatter(table, latercmp, figdir / "published_after_ngan.png")
+    figs, per_mat = _figures(table, materials, best, hm, pubcmp, latercmp, chosen, figdir)
     t_fig = time.perf_counter() - t0
     t0 = time.perf_counter()
     size, spp = (QUICK_RENDER_SIZE, QUICK_RENDER_SPP) if quick else (RENDER_SIZE, RENDER_SPP)
@@ -352,7 +348,7 @@ def _stem(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name)
 
 
-def _figures(table: Table, materials, best: str, hm, pubcmp, chosen, figdir: Path) -> tuple[dict, dict]:
+def _figures(table: Table, materials, best: str, hm, pubcmp, latercmp, chosen, figdir: Path) -> tuple[dict, dict]:
     """The table figures (sorted by the `best` model's error) and the per-material slices and lobes, written
     under `figdir` (emptied of the PNGs of an earlier build first: the chosen materials may differ). Returns
     (figures, per_material)."""
@@ -375,6 +371,8 @@ def _figures(table: Table, materials, best: str, hm, pubcmp, chosen, figdir: Pat
     if pubcmp:
         figs["pub"] = rf.published_scatter([r["model"] for r in pubcmp], table.materials, table.ngan,
                                            table.published, table.published_gb, figdir / "published.png")
+    if latercmp:
+        figs["later"] = rf.later_scatter(table, latercmp, figdir / "published_after_ngan.png")
     mat_by_name = {m.name: m for m in materials}
     per_mat = {}
     for name, _ in chosen:
