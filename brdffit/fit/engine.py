@@ -38,7 +38,8 @@ from brdffit.errors import FitError
 from brdffit.fit import channels
 from brdffit.fit import space as fs
 from brdffit.fit.direct import DirectProblem
-from brdffit.fit.solver import narrow_jacobian, solver
+from brdffit.fit.log_residual import LogProblem, log_target, refine_e2
+from brdffit.fit.solver import solver
 from brdffit.fit.varpro import Projection, Target, every_kth_bin, target
 from brdffit.measure import MeasurementSet, measurement_set
 from brdffit.models import LinearModel, Model, get_model
@@ -153,39 +154,14 @@ def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_ini
     return sol.value, proj.cost(sol.value, tg), sol.stats["num_steps"], ok, sol.state.descent_state.s_term
 
 
-def _fit_low_e2(proj: Projection, u, params, data, mset: MeasurementSet, config: FitConfig):
-    """Refine all params (albedos included) for Löw et al. 2012's E2 (log residuals ln(1 + f cosθi)).
-
-    E2 is not linear in the albedos, so variable projection does not apply: start from the Ngan-optimal
-    params and run LM on z = (u, √albedos) (the square keeps albedos non-negative, smoothly).
-    """
-    valid = metrics.valid_mask(data)
-    w = jnp.where(valid, mset.weight, 0.0)
-    sq = jnp.sqrt(w / (3.0 * jnp.sum(w)))
-    target = jnp.log1p(jnp.where(valid[:, None], data, 0.0) * mset.cos_i[:, None])
-    names = albedo_names(proj.model)
-    k = len(names)
-    z0 = jnp.concatenate([u] + [jnp.sqrt(params[nm]) for nm in names])
-
-    def split(z):
-        albedo = (z[u.shape[0] :] ** 2).reshape(k, 3)
-        return proj.shape(z[: u.shape[0]]), albedo
-
-    def residual(z, _):
-        shape, albedo = split(z)
-        f = proj.values(shape, albedo, mset.wi, mset.wo)
-        return (sq[:, None] * (jnp.log1p(jnp.maximum(f, 0.0) * mset.cos_i[:, None]) - target)).ravel()
-
-    p = u.shape[0]
-    lower = jnp.concatenate([jnp.zeros(p), jnp.full(3 * k, -jnp.inf)])
-    upper = jnp.concatenate([jnp.ones(p), jnp.full(3 * k, jnp.inf)])
-    lm = solver(config.ftol, config.xtol, lower, upper)
-    sol = optx.least_squares(narrow_jacobian(residual), lm, z0, max_steps=config.max_steps, throw=False)
-    shape, albedo = split(sol.value)
-    out = dict(shape)
-    for i, nm in enumerate(names):
-        out[nm] = albedo[i]
-    return out, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+def _refine_e2(proj, u, params, data, mset, config: FitConfig):
+    """Löw's E2 refinement of the Ngan-optimal (u, params) on the full set (brdffit.fit.log_residual); returns
+    (params, steps, converged). (A first LM on the coarse set, as the Ngan stage has, measured no faster: its
+    optimum is far enough from the full set's that the polish takes as many steps as from the Ngan optimum.)"""
+    lp = LogProblem(proj, albedo_names(proj.model))
+    z, _, n, conv = refine_e2(lp, lp.start(u, params), log_target(mset, data), config.ftol, config.xtol,
+                              config.max_steps)
+    return lp.params(z), n, conv
 
 
 def _one_fitter(model: Model, config: FitConfig):
@@ -223,7 +199,7 @@ def _one_fitter(model: Model, config: FitConfig):
                 conv = jnp.where(take, conv2, False)
         params = named_params(proj, u, tg_f)
         if config.metric == "low-e2":
-            params, n2, conv = _fit_low_e2(proj, u, params, data_f, mset_f, config)
+            params, n2, conv = _refine_e2(proj, u, params, data_f, mset_f, config)
             n = n + n2
         return u, n, conv, params
 

@@ -65,7 +65,7 @@ class BoxDescent(optx.AbstractDescent):
         return _BoxState(y, square, zeros, jnp.ones((p,), y.dtype), s0, zeros, jnp.asarray(False))
 
     def query(self, y, f_info, state):
-        jac = f_info.jac.as_matrix()  # (M, p): p forward-mode columns (see _narrow_jacobian)
+        jac = f_info.jac.as_matrix()  # (p + 1, p): the compressed residual's [R; 0] (brdffit.fit.varpro)
         grad = jac.T @ f_info.residual
         jtj = jac.T @ jac
         # secant pair from the previous accepted point
@@ -149,31 +149,3 @@ def solver(ftol: float, xtol: float, lower=0.0, upper=1.0, s_init=None) -> Dampe
         descent=BoxDescent(lower, upper, s_init),
         search=_TrustRegion(high_cutoff=HIGH_CUTOFF, initial=INITIAL_STEP),
     )
-
-
-def narrow_jacobian(fn):
-    """fn(u, args) with a custom JVP that materialises the (M, p) Jacobian from p separate forward-mode passes
-    and applies it as a matrix (used by the Löw E2 stage, whose log residuals are not linear in the albedos,
-    so it iterates on the explicit long residual).
-
-    Mathematically a no-op. It matters for speed: optimistix linearises the residual and lineax then pushes
-    p basis tangents through it with `vmap`, and XLA's batched-tangent code for these long residuals is
-    ~3× slower on CPU than p unbatched `jvp`s; with this rule the batched part is a (M, p) @ (p, ·) matmul,
-    and its transpose (needed by the normal equations) is one too.
-    """
-
-    @jax.custom_jvp
-    def f(u, args):
-        return fn(u, args)
-
-    @f.defjvp
-    def f_jvp(primals, tangents):
-        u, args = primals
-        du = tangents[0]
-        r = fn(u, args)
-        eye = jnp.eye(u.shape[0], dtype=u.dtype)
-        cols = [jax.jvp(lambda uu: fn(uu, args), (u,), (eye[k],))[1] for k in range(u.shape[0])]
-        jac = jnp.stack(cols, axis=-1)
-        return r, jac @ du
-
-    return f

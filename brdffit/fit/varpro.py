@@ -180,25 +180,34 @@ class Projection:
         lob = self.lobes(shape, wi, wo)
         return jnp.swapaxes(lob, -1, -2) if self.model.rgb_lobe else lob[..., 0]
 
+    def lobes_and_tangents(self, u, wi, wo):
+        """The lobe columns at u (`_lobe_columns`: (L, N), or (L, 3, N) for per-channel lobes) and their p
+        forward-mode tangents ∂/∂u_i, a list of arrays of the same shape."""
+
+        def lobes_of(uu):
+            return self._lobe_columns(self.shape(uu), wi, wo)
+
+        if not self.p:
+            return lobes_of(u), []
+        if self.model.rgb_lobe:  # an expensive lobe (He's series): its primal once, p tangents batched
+            lob, tang = _value_and_jacfwd(lobes_of, u)  # (L, 3, N), (L, 3, N, p)
+            return lob, [tang[..., i] for i in range(self.p)]
+        # p plain JVPs: XLA's unbatched tangent code is the faster one for the cheap lobes
+        eye = jnp.eye(self.p, dtype=u.dtype)
+        pairs = [jax.jvp(lobes_of, (u,), (eye[i],)) for i in range(self.p)]
+        return pairs[0][0], [t for _, t in pairs]
+
     def _columns(self, u, tg: Target, derivs: bool):
         """The m columns of F, each (N,) (the same in every channel) or (3, N); without the derivative
         columns when `derivs` is False."""
         wi, wo = tg.wi, tg.wo
         basis = [jnp.full(wi.shape[:1], 1.0 / jnp.pi)] if self.n_diffuse else []
         if self.n_lobes:
-
-            def lobes_of(uu):
-                return self._lobe_columns(self.shape(uu), wi, wo)
-
             if not (derivs and self.p):
-                basis += list(lobes_of(u))
-            elif self.model.rgb_lobe:  # an expensive lobe (He's series): its primal once, p tangents batched
-                lob, tang = _value_and_jacfwd(lobes_of, u)  # (L, 3, N), (L, 3, N, p)
-                basis += list(lob) + [tang[l, ..., i] for l in range(self.n_lobes) for i in range(self.p)]
-            else:  # p plain JVPs: XLA's unbatched tangent code is the faster one for the cheap lobes
-                eye = jnp.eye(self.p, dtype=u.dtype)
-                pairs = [jax.jvp(lobes_of, (u,), (eye[i],)) for i in range(self.p)]
-                basis += list(pairs[0][0]) + [pairs[i][1][l] for l in range(self.n_lobes) for i in range(self.p)]
+                basis += list(self._lobe_columns(self.shape(u), wi, wo))
+            else:
+                lob, tang = self.lobes_and_tangents(u, wi, wo)
+                basis += list(lob) + [tang[i][l] for l in range(self.n_lobes) for i in range(self.p)]
         return basis + [tg.data]
 
     def moments(self, u, tg: Target, derivs: bool = True):

@@ -1,0 +1,152 @@
+"""Löw et al. 2012's E2 objective as a least-squares problem over every parameter, from fused moments.
+
+E2 (docs/metric.md, `brdffit.metrics.low_e2`) is the weighted RMS of the log residuals
+
+    r_bc = √(w_b / 3W) · (ln(1 + f_c(b) cosθi_b) − ln(1 + d_c(b) cosθi_b))
+
+over valid bins (W their Σw). It is not linear in the albedos, so variable projection does not apply: the
+fitter refines the Ngan-optimal params with LM on z = (u, y), the model's box coordinates u and y = √albedo per
+channel (albedo = y², non-negative and smooth; y unbounded). Löw et al. 2012, "BRDF models for accurate and
+efficient rendering of glossy surfaces", ACM TOG 31(1), §5.
+
+Normal equations. With g = cosθi / (1 + f cosθi) (zero where f ≤ 0, where the residual is clamped) the Jacobian
+columns are
+
+    ∂r/∂u_i   = s·g·∂f/∂u_i                       (every channel),
+    ∂r/∂y_jc  = s·g·B_j · 2y_jc                   (channel c only; B_j the j-th basis: 1/π or a lobe),
+
+so per channel c the moments M_c = Σ_b s_b² F F ᵀ of F = [g ∂f/∂u_1 … g ∂f/∂u_p, g B_0 … g B_{K−1}, r] give
+‖r‖², JᵀJ and Jᵀr exactly (each y_jc column is the channel-c basis column scaled by 2y_jc). ∂f/∂u_i needs the
+lobes and their p forward-mode tangents, the pass variable projection makes (`Projection.lobes_and_tangents`),
+and the rest is element-wise: one fused pass per step instead of p + 3K forward passes through the whole model.
+The solver sees the (n + 1)-long compressed residual of `brdffit.fit.varpro.compressed_residual`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optimistix as optx
+
+from brdffit import metrics
+from brdffit.fit.direct import DirectProblem
+from brdffit.fit.solver import solver
+from brdffit.fit.varpro import Projection, compressed_residual, outer_sum
+from brdffit.measure import MeasurementSet
+
+
+class LogTarget(NamedTuple):
+    """A material's data for the E2 objective (a pytree): s² = w/(3W) over valid bins (zero elsewhere), the
+    cosine and the log target ln(1 + d cosθi) (3, N) (zero on invalid bins)."""
+
+    wi: jax.Array  # (N, 3)
+    wo: jax.Array  # (N, 3)
+    s2: jax.Array  # (N,)
+    cos_i: jax.Array  # (N,)
+    log_data: jax.Array  # (3, N)
+
+
+def log_target(mset: MeasurementSet, data) -> LogTarget:
+    """The E2 weights and log target of `data` (N, 3) on `mset` (invalid bins weighted zero)."""
+    valid = metrics.valid_mask(data)
+    w = jnp.where(valid, mset.weight, 0.0)
+    d = jnp.where(valid[:, None], data, 0.0)
+    return LogTarget(mset.wi, mset.wo, w / (3.0 * jnp.sum(w)), mset.cos_i, jnp.log1p(d * mset.cos_i[:, None]).T)
+
+
+class LogProblem:
+    """The E2 problem of a fitter problem (`Projection` or `DirectProblem`) in z = (u (p), y (K·3, albedo-major,
+    channel-minor)); `params(z)` gives the named params. Pure and traceable."""
+
+    def __init__(self, problem: Projection | DirectProblem, albedo_names: tuple[str, ...]):
+        self.problem = problem
+        self.names = albedo_names
+        self.p = problem.p
+        self.k = len(albedo_names)
+        self.n = self.p + 3 * self.k
+
+    def start(self, u, params) -> jax.Array:
+        """z at box coordinates u and the (Ngan-optimal) albedos in `params`."""
+        return jnp.concatenate([u] + [jnp.sqrt(jnp.maximum(params[nm], 0.0)) for nm in self.names])
+
+    def bounds(self):
+        """(lower, upper) of z: the box for u, none for y."""
+        lower = jnp.concatenate([jnp.zeros(self.p), jnp.full(3 * self.k, -jnp.inf)])
+        upper = jnp.concatenate([jnp.ones(self.p), jnp.full(3 * self.k, jnp.inf)])
+        return lower, upper
+
+    def _split(self, z):
+        return z[: self.p], z[self.p :].reshape(self.k, 3)
+
+    def params(self, z) -> dict:
+        """The named params at z (shape params and albedos = y²)."""
+        u, y = self._split(z)
+        out = dict(self.problem.shape(u))
+        for j, nm in enumerate(self.names):
+            out[nm] = y[j] ** 2
+        return out
+
+    def _value_columns(self, z, tg: LogTarget):
+        """(f (3, N), [∂f/∂u_i (3, N)], [B_j (N,) or (3, N)]) at z."""
+        u, y = self._split(z)
+        prob = self.problem
+        if isinstance(prob, DirectProblem):
+            eye = jnp.eye(self.p, dtype=z.dtype)
+            fn = lambda uu: prob.model.eval(prob.shape(uu), tg.wi, tg.wo).T  # noqa: E731
+            pairs = [jax.jvp(fn, (u,), (eye[i],)) for i in range(self.p)]
+            return (pairs[0][0] if pairs else fn(u)), [t for _, t in pairs], []
+        albedo = y**2  # (K, 3)
+        lob, tangents = prob.lobes_and_tangents(u, tg.wi, tg.wo)  # (L, [3,] N), p × (L, [3,] N)
+        nd = prob.n_diffuse
+        basis = ([jnp.full(tg.wi.shape[:1], 1.0 / jnp.pi)] if nd else []) + list(lob)
+
+        def combine(cols):  # Σ_l a_l ⊙ col_l over the lobes, (3, N)
+            return sum(albedo[nd + l][:, None] * jnp.broadcast_to(c, (3,) + c.shape[-1:]) for l, c in enumerate(cols))
+
+        f = combine(list(lob))
+        if nd:
+            f = f + albedo[0][:, None] / jnp.pi
+        return f, [combine(list(t)) for t in tangents], basis
+
+    def residual(self, z, tg: LogTarget):
+        """The explicit E2 residual (3N,), channel-major (for checks)."""
+        u, y = self._split(z)
+        f = self.problem.values(self.problem.shape(u), y**2, tg.wi, tg.wo).T
+        r = jnp.log1p(jnp.maximum(f, 0.0) * tg.cos_i) - tg.log_data
+        return (jnp.sqrt(tg.s2) * r).ravel()
+
+    def normal_equations(self, z, tg: LogTarget):
+        """(‖r‖², JᵀJ (n, n), Jᵀr (n,)) from the per-channel moments (module docstring)."""
+        _, y = self._split(z)
+        f, df, basis = self._value_columns(z, tg)
+        h = jnp.maximum(f, 0.0) * tg.cos_i
+        r = jnp.log1p(h) - tg.log_data
+        g = jnp.where(f > 0.0, tg.cos_i / (1.0 + h), 0.0)  # (3, N)
+        cols = [g * c for c in df] + [g * b for b in basis] + [r]
+        mom = outer_sum(tg.s2, cols)  # (3, m, m), m = p + K + 1
+        p, k, n = self.p, self.k, self.n
+        m = p + k + 1
+        # per channel c: the (m, n + 1) map from its moment columns to the columns of z (and r)
+        q = jnp.zeros((3, m, n + 1), z.dtype)
+        q = q.at[:, jnp.arange(p), jnp.arange(p)].set(1.0)
+        for j in range(k):
+            for c in range(3):
+                q = q.at[c, p + j, p + 3 * j + c].set(2.0 * y[j, c])
+        q = q.at[:, m - 1, n].set(1.0)
+        ext = jnp.einsum("cmi,cmk,ckj->ij", q, mom, q)
+        return ext[n, n], 0.5 * (ext[:n, :n] + ext[:n, :n].T), ext[:n, n]
+
+    def compressed_residual(self):
+        """fn(z, tg) → r̃ (n + 1,) with the Gauss–Newton model of the E2 residual (`varpro.compressed_residual`)."""
+        return compressed_residual(self.normal_equations)
+
+
+def refine_e2(lp: LogProblem, z0, tg: LogTarget, ftol, xtol, max_steps):
+    """LM on E2 from z0 on `tg`: returns (z, ‖r‖², steps, converged)."""
+    lower, upper = lp.bounds()
+    lm = solver(ftol, xtol, lower, upper)
+    sol = optx.least_squares(lp.compressed_residual(), lm, z0, args=tg, max_steps=max_steps, throw=False)
+    z = sol.value
+    return z, lp.normal_equations(z, tg)[0], sol.stats["num_steps"], sol.result == optx.RESULTS.successful
