@@ -38,6 +38,7 @@ class MeasurementSet(NamedTuple):
     theta_d: Array
     phi_d: Array
     index: Array  # (N,) int64 flat MERL index phi_d + 180·(theta_d + 90·theta_h)
+    phi_h: Array | None = None  # (N,) on an anisotropic (4-D) set (brdffit.measure_aniso); None: φh = 0, isotropic
 
     @property
     def size(self) -> int:
