@@ -111,9 +111,33 @@ def albedo_nodes(theta_i, width, n=14):
     return wo.reshape(-1, 3), W.reshape(-1)
 
 
-def albedos(model, configs, n=14):
-    """configs: list of (params dict, θi, width) -> directional albedo of channel 0, one jit for all."""
-    nodes = [albedo_nodes(t, w, n) for _, t, w in configs]
+def albedo_nodes_half(theta_i, axes, n_r=160, n_phi=256):
+    """Nodes and weights for ∫ · cos θo dωo of a lobe around the half vector with widths `axes` = (αx, αy), in
+    stretched slope space (an anisotropic lobe's narrow ridge is then round): the half vector's slope
+    (−h_x/h_z, −h_y/h_z) = (αx r cos ψ, αy r sin ψ), r = e^t (Gauss–Legendre in t ∈ [−14, 7] and ψ), wo the
+    reflection of wi about h. dωo = 4 (wi·h) dωh, dωh = h_z³ d²slope = h_z³ αx αy r² dt dψ. Nodes with wo below
+    the horizon or wi·h ≤ 0 get zero weight (the lobe is zero there)."""
+    ax, ay = axes
+    t, wt = np.polynomial.legendre.leggauss(n_r)
+    t, wt = 10.5 * t - 3.5, 10.5 * wt
+    ps, wp = np.polynomial.legendre.leggauss(n_phi)
+    ps, wp = np.pi * (ps + 1), np.pi * wp
+    r = np.exp(t)[:, None]
+    sx, sy = ax * r * np.cos(ps)[None, :], ay * r * np.sin(ps)[None, :]
+    hz = 1.0 / np.sqrt(1.0 + sx**2 + sy**2)
+    h = np.stack([-sx * hz, -sy * hz, hz], -1)
+    wi = np.array([np.sin(theta_i), 0.0, np.cos(theta_i)])
+    hw = h @ wi
+    wo = 2.0 * hw[..., None] * h - wi
+    ok = (hw > 0) & (wo[..., 2] > 0)
+    w = np.where(ok, 4.0 * hw * hz**3 * ax * ay * r**2 * wt[:, None] * wp[None, :] * wo[..., 2], 0.0)
+    return wo.reshape(-1, 3), w.reshape(-1)
+
+
+def albedos(model, configs, n=14, half=False):
+    """configs: list of (params dict, θi, width) -> directional albedo of channel 0, one jit for all. With
+    `half`, width is a lobe's (αx, αy) and the nodes are `albedo_nodes_half`'s."""
+    nodes = [albedo_nodes_half(t, w) if half else albedo_nodes(t, w, n) for _, t, w in configs]
     wo = np.stack([n[0] for n in nodes])
     wts = np.stack([n[1] for n in nodes])
     wi = np.stack([np.broadcast_to([np.sin(t), 0.0, np.cos(t)], wo.shape[1:]) for _, t, _ in configs])

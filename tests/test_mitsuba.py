@@ -248,3 +248,32 @@ def test_principled_where_it_coincides(roughness):
         assert np.max(np.abs(ours[big] / ref[big] - 1)) > 0.1  # really different as they stand
         # gloss = 1 is α = 0.001: Mitsuba's float32 GTR1 denominator 1 + (α² − 1) cos²θh cancels near the peak
         _compare(ours * (4 * wi[:, 2] * wo[:, 2])[:, None], ref, 2e-4 if gloss < 1 else 1e-2)
+
+
+@pytest.mark.parametrize("dist", ["ggx", "beckmann"])
+def test_anisotropic_roughconductor(dist):
+    """Mitsuba's anisotropic roughconductor (alpha_u along the tangent x, alpha_v along y) is D(h; αu, αv)
+    G1(wi) G1(wo) F_conductor(η, k, h·wi) / (4 cos θi cos θo) with the anisotropic D and exact Λ of
+    brdffit.terms.ndf_aniso (GGX to float32 level; Beckmann up to Mitsuba's rational G1 at the projected α)."""
+    from brdffit.terms import ndf_aniso as na
+
+    d_fn, lam_fn = {"ggx": (na.d_ggx_aniso, na.lambda_ggx_aniso),
+                    "beckmann": (na.d_beckmann_aniso, na.lambda_beckmann_aniso)}[dist]
+    eta, k = ETA_K[0]
+    for ia, (au, av) in enumerate(((0.05, 0.3), (0.4, 0.1))):
+        wi, wo = _pairs(N_PAIRS, 400 + ia, min(au, av))
+        bsdf = mi.load_dict({"type": "roughconductor", "distribution": dist, "alpha_u": au, "alpha_v": av,
+                             "eta": _rgb(eta), "k": _rgb(k)})
+        ref = mitsuba_eval(bsdf, wi, wo)
+        h = (wi + wo) / np.linalg.norm(wi + wo, axis=-1, keepdims=True)
+        g1 = lambda w: 1 / (1 + np.asarray(lam_fn(jnp.asarray(w), au, av)))  # noqa: E731
+        f = np.stack([np.asarray(fresnel.conductor(jnp.asarray(np.sum(h * wi, -1)), e, kk))
+                      for e, kk in zip(eta, k, strict=True)], -1)
+        d = np.asarray(d_fn(jnp.asarray(h), au, av))
+        ours = (d * g1(wi) * g1(wo) / (4 * wi[:, 2] * wo[:, 2]))[:, None] * f
+        if dist == "beckmann":  # Mitsuba's rational G1 at the projected roughness α(ω) (Heitz 2014, Eq. 80)
+            proj = lambda w: np.sqrt((w[:, 0] ** 2 * au**2 + w[:, 1] ** 2 * av**2) / (1 - w[:, 2] ** 2))  # noqa: E731
+            ratio = (_beckmann_g1_walter(wi, proj(wi)) * _beckmann_g1_walter(wo, proj(wo))) / (g1(wi) * g1(wo))
+            _compare(ours, ref, RTOL["beckmann"])
+            ours = ours * ratio[:, None]
+        _compare(ours, ref, 1e-4)

@@ -23,9 +23,8 @@ from helpers import albedos, box_params, draw_identifiable, fittable, random_pai
 
 import brdffit.models.microfacet as mf
 from brdffit import metrics
-from brdffit.fit import FitConfig, fit_arrays
+from brdffit.fit import FitConfig, config_sets, fit_arrays
 from brdffit.fit.space import coordinates, step_work
-from brdffit.measure import measurement_set
 from brdffit.models import REGISTRY, LinearModel, Param, get_model, linear_model, register, unregister
 
 # a spread of the composable microfacet family joins the registry: every NDF, every G, every Fresnel
@@ -49,7 +48,13 @@ SPARSE_RECOVERY_CFG = FitConfig(full_stride=(2, 4, 8), coarse_stride=(3, 8, 16))
 SPARSEST_RECOVERY_CFG = FitConfig(full_stride=(3, 6, 12), coarse_stride=(4, 12, 24))  # work ≥ 30
 
 
+# anisotropic models: the 4-D sets (brdffit.measure_aniso), the polish on the coarse one (66k bins)
+ANISO_RECOVERY_CFG = FitConfig(anisotropic=True, coarse_resolution=(12, 8, 12, 24), full_resolution="coarse")
+
+
 def recovery_config(model) -> FitConfig:
+    if model.anisotropic:
+        return ANISO_RECOVERY_CFG
     work = step_work(model)
     return RECOVERY_CFG if work < 8 else SPARSE_RECOVERY_CFG if work < 30 else SPARSEST_RECOVERY_CFG
 
@@ -121,17 +126,25 @@ def check_white_furnace(model):
         parts.append({})
     fixed = {n for n, _ in model.furnace_params} | albedo_names
     sweep = [q for q in model.params if q.name not in fixed]
-    configs = []
     us = (0.02, 0.5, 0.98) if model.eval_cost >= 5 else (0.02, 0.35, 0.65, 0.98)  # a numerical Λ: 3 points
+    a = []
     for part in parts:
+        # an anisotropic lobe: quadrature in its stretched slope space (a narrow ridge defeats a (θo, φo) grid)
+        half = model.roughness_axes is not None and any(v > 0 for k, v in part.items() if k != "kd")
+        configs = []
         for q in sweep or [None]:
             for u in us if q is not None else (0.5,):
                 p = dict(base, **{k: jnp.full(model.param(k).shape, v) for k, v in part.items()})
                 if q is not None:
                     p[q.name] = box_params(model, u)[q.name]
-                width = model.sampling_roughness(p) if model.sampling_roughness is not None else 0.5
-                configs += [(p, t, max(width, 1e-3)) for t in THETA_I]
-    a = albedos(model, configs, n=10 if model.eval_cost >= 5 else 14)  # 10 nodes per segment: still < 1e-4
+                if half:
+                    width = tuple(max(w, 1e-3) for w in model.roughness_axes(p))
+                else:
+                    width = model.sampling_roughness(p) if model.sampling_roughness is not None else 0.5
+                    width = max(width, 1e-3)
+                configs += [(p, t, width) for t in THETA_I]
+        a.append(albedos(model, configs, n=10 if model.eval_cost >= 5 else 14, half=half))  # 10 nodes: < 1e-4
+    a = np.concatenate(a)
     assert np.all(a <= 1.0 + 1e-3), f"{model.name}: albedo up to {a.max():.4f}"
     assert np.all(a > 0), model.name
 
@@ -140,7 +153,7 @@ def check_recovery(model, seeds=3):
     """Noise-free data from the model at random identifiable params: the fit's error < 1e-6 of the data's RMS,
     converged, and the fit coordinates' model params back to 1e-3 relative."""
     cfg = recovery_config(model)
-    full, coarse = measurement_set(cfg.full_stride), measurement_set(cfg.coarse_stride)
+    coarse, full = config_sets(cfg)
     rng = np.random.default_rng(_seed(model.name))
     truths = [draw_identifiable(model, rng) for _ in range(seeds)]
     data_f = np.stack([np.asarray(model.eval(model.params_from(t), full.wi, full.wo)) for t in truths])

@@ -9,6 +9,7 @@ from brdffit.fit.engine import (  # noqa: F401
     FitConfig,
     FitResult,
     albedo_names,
+    config_sets,
     fit_arrays,
     fit_material,
     fit_materials,

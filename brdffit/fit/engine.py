@@ -42,6 +42,7 @@ from brdffit.fit.log_residual import LogProblem, log_target, refine_e2
 from brdffit.fit.solver import solver
 from brdffit.fit.varpro import Projection, Target, every_kth_bin, target
 from brdffit.measure import MeasurementSet, measurement_set
+from brdffit.measure_aniso import anisotropic_set
 from brdffit.models import LinearModel, Model, get_model
 from brdffit.precision import enable_x64, require_x64
 from brdffit.terms.ndf_after_ngan import coarse_tables
@@ -99,6 +100,19 @@ class FitConfig:
     polish: bool = True  # final LM on the full measurement set
     full_stride: tuple[int, int, int] = (1, 1, 1)  # (1, 1, 1) is the standard set (docs/metric.md)
     metric: str = "ngan"  # objective: "ngan" (docs/metric.md) or "low-e2" (Löw et al. 2012, log residuals)
+    # the 4-D sets over (θh, φh, θd, φd) instead of the isotropic ones (brdffit.measure_aniso; the strides above
+    # are then unused): for anisotropic models and targets; a resolution name or (n_th, n_ph, n_td, n_pd)
+    anisotropic: bool = False
+    coarse_resolution: str | tuple = "coarse"
+    full_resolution: str | tuple = "standard"
+
+
+def config_sets(config: FitConfig) -> tuple[MeasurementSet, MeasurementSet]:
+    """The (coarse, full) measurement sets of a config: isotropic sets at its strides, or the 4-D sets at its
+    resolutions when `anisotropic`."""
+    if config.anisotropic:
+        return anisotropic_set(config.coarse_resolution), anisotropic_set(config.full_resolution)
+    return measurement_set(config.coarse_stride), measurement_set(config.full_stride)
 
 
 @dataclass
@@ -333,7 +347,7 @@ def sample_materials(materials: Sequence, config: FitConfig = FitConfig()):
 
     Sampling (an NBRDF forward pass, a MERL lookup) is done once per material and shared by every model."""
     enable_x64()
-    mset_c, mset_f = measurement_set(config.coarse_stride), measurement_set(config.full_stride)
+    mset_c, mset_f = config_sets(config)
     data_c = np.stack([np.asarray(mat.sample(mset_c)) for mat in materials])
     data_f = np.stack([np.asarray(mat.sample(mset_f)) for mat in materials])
     return data_c, data_f
@@ -342,7 +356,7 @@ def sample_materials(materials: Sequence, config: FitConfig = FitConfig()):
 def fit_sampled(materials: Sequence, data_c, data_f, model_name: str, config: FitConfig = FitConfig()):
     """Fit `model_name` to materials already sampled by `sample_materials`; returns FitResults."""
     enable_x64()
-    mset_c, mset_f = measurement_set(config.coarse_stride), measurement_set(config.full_stride)
+    mset_c, mset_f = config_sets(config)
     t0 = time.perf_counter()
     rows = fit_arrays(model_name, data_c, data_f, mset_c, mset_f, config)
     seconds = (time.perf_counter() - t0) / len(materials)

@@ -30,6 +30,7 @@ from brdffit.models import sgd  # noqa: E402, F401
 from brdffit.models import student_t  # noqa: E402, F401
 from brdffit.models import epd  # noqa: E402, F401
 from brdffit.models import ward_gmd  # noqa: E402, F401
+from brdffit.models import aniso  # noqa: E402, F401
 
 __all__ = [
     "KD", "KS", "REGISTRY", "FitSpace", "LinearModel", "Model", "Param", "UnknownModelError",

@@ -52,7 +52,11 @@ class Model:
     `eval_cost` is the evaluation cost per bin relative to a closed-form lobe (GGX = 1), e.g. ~10 for a
     numerical Smith Λ; tests use it to keep expensive models on sparser sets. `space` (a `FitSpace` over
     all the params) makes a plain model fittable without variable projection (`brdffit.fit.direct`); a
-    `LinearModel`'s `space` is over its shape params."""
+    `LinearModel`'s `space` is over its shape params. `anisotropic` models depend on the azimuth in the
+    tangent frame (x tangent, y bitangent) and are fitted and compared on the 4-D measurement sets
+    (`brdffit.measure_aniso`); ("isotropic", M) in `counterparts` names the model they reduce to, and
+    `roughness_axes(params)` gives the lobe's widths along x and y as GGX-equivalent α (`sampling_roughness` is
+    then the narrower one)."""
 
     name: str
     params: tuple[Param, ...]
@@ -68,6 +72,8 @@ class Model:
     counterparts: tuple[tuple[str, str], ...] = ()
     eval_cost: float = 1.0
     space: FitSpace | None = None
+    anisotropic: bool = False  # depends on the half vector's azimuth φh: fitted on the 4-D sets (measure_aniso)
+    roughness_axes: Callable[[dict], tuple[float, float]] | None = None  # anisotropic: the lobe's α along x, y
 
     def eval(self, params, wi, wo):
         return self.eval_fn(params, wi, wo)
