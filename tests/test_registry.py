@@ -48,7 +48,8 @@ SPARSE_RECOVERY_CFG = FitConfig(full_stride=(2, 4, 8), coarse_stride=(3, 8, 16))
 SPARSEST_RECOVERY_CFG = FitConfig(full_stride=(3, 6, 12), coarse_stride=(4, 12, 24))  # work ≥ 30
 
 
-# anisotropic models: the 4-D sets (brdffit.measure_aniso), the polish on the coarse one (66k bins)
+# anisotropic models: the 4-D sets (brdffit.measure_aniso), the polish on the coarse one (66k bins; a sparser one
+# measured no faster for student-t-aniso, whose 80 s are mostly compilation)
 ANISO_RECOVERY_CFG = FitConfig(anisotropic=True, coarse_resolution=(12, 8, 12, 24), full_resolution="coarse")
 
 
