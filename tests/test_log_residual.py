@@ -36,13 +36,13 @@ def _problem(model):
     return lp, lp.start(u, params)
 
 
-MODELS = ["ggx", "low-smooth", "he", "sgd", "gltf-pbr"]
+MODELS = ["ggx", "low-smooth", "sgd", "gltf-pbr"]  # sgd: a per-channel lobe (batched tangents, as He's)
 
 
 @pytest.mark.parametrize("model_name", MODELS + ["sgd[channel]"])
 def test_normal_equations_match_the_explicit_jacobian(model_name):
     """‖r‖², JᵀJ and Jᵀr from the per-channel moments equal those of the dense Jacobian of the explicit residual
-    (plain lobes, per-channel lobes, He's batched tangents, a separable model's channel model, a model with no
+    (plain lobes, per-channel lobes with batched tangents, a separable model's channel model, a model with no
     albedos), and ‖r‖² is E2² of the params at z."""
     model = channel_model(get_model("sgd")) if model_name == "sgd[channel]" else get_model(model_name)
     lp, z = _problem(model)

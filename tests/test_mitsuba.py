@@ -266,13 +266,14 @@ def test_anisotropic_roughconductor(dist):
                              "eta": _rgb(eta), "k": _rgb(k)})
         ref = mitsuba_eval(bsdf, wi, wo)
         h = (wi + wo) / np.linalg.norm(wi + wo, axis=-1, keepdims=True)
-        g1 = lambda w: 1 / (1 + np.asarray(lam_fn(jnp.asarray(w), au, av)))  # noqa: E731
+        g1 = lambda w, au=au, av=av: 1 / (1 + np.asarray(lam_fn(jnp.asarray(w), au, av)))  # noqa: E731
         f = np.stack([np.asarray(fresnel.conductor(jnp.asarray(np.sum(h * wi, -1)), e, kk))
                       for e, kk in zip(eta, k, strict=True)], -1)
         d = np.asarray(d_fn(jnp.asarray(h), au, av))
         ours = (d * g1(wi) * g1(wo) / (4 * wi[:, 2] * wo[:, 2]))[:, None] * f
         if dist == "beckmann":  # Mitsuba's rational G1 at the projected roughness α(ω) (Heitz 2014, Eq. 80)
-            proj = lambda w: np.sqrt((w[:, 0] ** 2 * au**2 + w[:, 1] ** 2 * av**2) / (1 - w[:, 2] ** 2))  # noqa: E731
+            proj = lambda w, au=au, av=av: np.sqrt((w[:, 0] ** 2 * au**2 + w[:, 1] ** 2 * av**2)  # noqa: E731
+                                                   / (1 - w[:, 2] ** 2))
             ratio = (_beckmann_g1_walter(wi, proj(wi)) * _beckmann_g1_walter(wo, proj(wo))) / (g1(wi) * g1(wo))
             _compare(ours, ref, RTOL["beckmann"])
             ours = ours * ratio[:, None]
