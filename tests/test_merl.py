@@ -190,7 +190,7 @@ def test_negative_and_nan_bins_are_invalid_and_dropped(tmp_path):
     model = jnp.asarray(t.values.reshape(3, -1).T)[m.index] * 1.1
     e = float(ngan_error(model, data, m))
     assert np.isfinite(e)
-    sub = m._replace(**{k: getattr(m, k)[~bad] for k in m._fields})
+    sub = m._replace(**{k: getattr(m, k)[~bad] for k in m._fields if getattr(m, k) is not None})  # phi_h: None
     np.testing.assert_allclose(e, float(ngan_error(model[~bad], data[~bad], sub)), rtol=1e-12)
 
 
