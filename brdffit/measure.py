@@ -95,15 +95,22 @@ def _build(strides: tuple[int, int, int], max_theta_deg: float, x64: bool) -> Me
         W = W * (full.sum() / W.sum())
     th, td, pd = theta_h[I], theta_d[J], phi_d[K]
     wi, wo = half_diff_to_io_np(th, td, pd)
+    return from_arrays(wi, wo, W, th, td, pd, flat_index(I, J, K))
+
+
+def from_arrays(wi, wo, weight, theta_h, theta_d, phi_d, index, phi_h=None) -> MeasurementSet:
+    """A `MeasurementSet` from numpy arrays (cos θi taken from wi; `phi_h` only on a 4-D set)."""
+    wi = np.asarray(wi)
     return MeasurementSet(
         wi=jnp.asarray(wi),
         wo=jnp.asarray(wo),
-        weight=jnp.asarray(W),
+        weight=jnp.asarray(weight),
         cos_i=jnp.asarray(wi[:, 2]),
-        theta_h=jnp.asarray(th),
-        theta_d=jnp.asarray(td),
-        phi_d=jnp.asarray(pd),
-        index=jnp.asarray(flat_index(I, J, K).astype(np.int64)),
+        theta_h=jnp.asarray(theta_h),
+        theta_d=jnp.asarray(theta_d),
+        phi_d=jnp.asarray(phi_d),
+        index=jnp.asarray(np.asarray(index).astype(np.int64)),
+        phi_h=None if phi_h is None else jnp.asarray(phi_h),
     )
 
 

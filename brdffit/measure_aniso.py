@@ -29,7 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from brdffit.geometry import half_diff_to_io
-from brdffit.measure import MeasurementSet
+from brdffit.measure import MeasurementSet, from_arrays
 from brdffit.merl_grid import bin_index_angles
 from brdffit.precision import x64_enabled
 
@@ -84,9 +84,8 @@ def _build(dims: tuple[int, int, int, int], max_theta_deg: float, x64: bool) -> 
     m_in = w_in.sum(-1)
     safe = np.where(m_in > 0, m_in, 1.0)
     cen = [np.sum(w_in * a, -1) / safe for a in (th, td, pd)]
-    mid = [0.5 * (e[1:] + e[:-1]) for e in (e_h, e_d, e_p)]
-    mid_h = ((np.arange(n_th) + 0.5) / n_th) ** 2 * (np.pi / 2)
-    mid[0] = mid_h  # MERL's θh bin centre (squared spacing), as the isotropic set
+    # cell centres: θh at MERL's squared-spacing centre (as the isotropic set), θd and φd at the middle
+    mid = [((np.arange(n_th) + 0.5) / n_th) ** 2 * (np.pi / 2)] + [0.5 * (e[1:] + e[:-1]) for e in (e_d, e_p)]
     grids = np.meshgrid(*mid, indexing="ij")
     # exact cell measures: ∫ sin θh dθh = Δ(−cos θh), ∫ sin θd cos θd dθd = Δ(sin² θd)/2
     exact = (-np.diff(np.cos(e_h)))[:, None, None] * (np.diff(np.sin(e_d) ** 2) / 2)[None, :, None] \
@@ -104,18 +103,7 @@ def _build(dims: tuple[int, int, int, int], max_theta_deg: float, x64: bool) -> 
     ph4 = np.repeat(ph, n3)
     w4 = np.tile(w3, n_ph) * (np.pi / n_ph)
     wi, wo = half_diff_to_io(jnp.asarray(th4), jnp.asarray(ph4), jnp.asarray(td4), jnp.asarray(pd4))
-    wi, wo = np.asarray(wi), np.asarray(wo)
-    return MeasurementSet(
-        wi=jnp.asarray(wi),
-        wo=jnp.asarray(wo),
-        weight=jnp.asarray(w4),
-        cos_i=jnp.asarray(wi[:, 2]),
-        theta_h=jnp.asarray(th4),
-        theta_d=jnp.asarray(td4),
-        phi_d=jnp.asarray(pd4),
-        index=jnp.asarray(np.asarray(bin_index_angles(th4, td4, pd4)).astype(np.int64)),
-        phi_h=jnp.asarray(ph4),
-    )
+    return from_arrays(wi, wo, w4, th4, td4, pd4, bin_index_angles(th4, td4, pd4), phi_h=ph4)
 
 
 def anisotropic_set(resolution: str | tuple[int, int, int, int] = "standard",

@@ -173,7 +173,7 @@ def _refine_e2(proj, u, params, data, mset, config: FitConfig):
     (params, steps, converged). (A first LM on the coarse set, as the Ngan stage has, measured no faster: its
     optimum is far enough from the full set's that the polish takes as many steps as from the Ngan optimum.)"""
     lp = LogProblem(proj, albedo_names(proj.model))
-    z, _, n, conv = refine_e2(lp, lp.start(u, params), log_target(mset, data), config.ftol, config.xtol,
+    z, n, conv = refine_e2(lp, lp.start(u, params), log_target(mset, data), config.ftol, config.xtol,
                               config.max_steps)
     return lp.params(z), n, conv
 

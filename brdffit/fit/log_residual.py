@@ -144,9 +144,9 @@ class LogProblem:
 
 
 def refine_e2(lp: LogProblem, z0, tg: LogTarget, ftol, xtol, max_steps):
-    """LM on E2 from z0 on `tg`: returns (z, ‖r‖², steps, converged)."""
+    """LM on E2 from z0 on `tg`: returns (z, steps, converged)."""
     lower, upper = lp.bounds()
     lm = solver(ftol, xtol, lower, upper)
     sol = optx.least_squares(lp.compressed_residual(), lm, z0, args=tg, max_steps=max_steps, throw=False)
     z = sol.value
-    return z, lp.normal_equations(z, tg)[0], sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+    return z, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
