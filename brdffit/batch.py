@@ -20,7 +20,7 @@ from brdffit import results as results_io
 from brdffit._version import __version__
 from brdffit.data.sources import SUFFIXES, load_materials
 from brdffit.errors import BrdffitError, DataError, ResultsError
-from brdffit.fit import FitConfig, fit_sampled, sample_materials
+from brdffit.fit import FitConfig, fit_sampled, pair_config, sample_materials
 from brdffit.metrics import valid_mask
 from brdffit.models import get_model
 from brdffit.progress import Progress
@@ -33,6 +33,13 @@ class Written(list):
     def __init__(self, records=(), skipped=()):
         super().__init__(records)
         self.skipped = list(skipped)
+
+
+def _set_key(config: FitConfig) -> tuple:
+    """What decides a config's two measurement sets (`brdffit.fit.config_sets`)."""
+    if config.anisotropic:
+        return ("4-D", config.coarse_resolution, config.full_resolution)
+    return ("isotropic", config.coarse_stride, config.full_stride)
 
 
 def fit_settings(config: FitConfig) -> dict:
@@ -115,7 +122,13 @@ def _prepare_out(out: Path, resume: bool, overwrite: bool, skip_damaged: bool, s
     return records
 
 
-def _check_settings(out: Path, records: list[dict], wanted: dict[str, dict], stream) -> None:
+def _closest(have: dict, candidates: list[dict]) -> dict:
+    """The candidate settings of the same set kind as `have` (isotropic or 4-D), else the first."""
+    kind = have.get("config", {}).get("anisotropic", False)
+    return next((w for w in candidates if w["config"].get("anisotropic", False) == kind), candidates[0])
+
+
+def _check_settings(out: Path, records: list[dict], wanted: dict[str, list], stream) -> None:
     """Refuse (ResultsError) a resumed run whose models have records in `out` made with other settings."""
     unrecorded, versions = 0, set()
     for rec in records:
@@ -126,11 +139,11 @@ def _check_settings(out: Path, records: list[dict], wanted: dict[str, dict], str
         if not isinstance(have, dict):
             unrecorded += 1
             continue
-        if _comparable(have) != _comparable(wanted[model]):
+        if all(_comparable(have) != _comparable(w) for w in wanted[model]):
             raise ResultsError(
                 f"{out}: its {model} fit of {rec.get('material')!r} was made with other settings "
-                f"({_differences(have, wanted[model])}: file vs this run); resume with the same settings, "
-                "write to another --out, or start afresh with --overwrite"
+                f"({_differences(have, _closest(have, wanted[model]))}: file vs this run); resume with the same "
+                "settings, write to another --out, or start afresh with --overwrite"
             )
         if have.get("brdffit") != __version__:
             versions.add(str(have.get("brdffit")))
@@ -143,7 +156,7 @@ def _check_settings(out: Path, records: list[dict], wanted: dict[str, dict], str
         stream.write(f"note: {out}: resuming records of brdffit {', '.join(sorted(versions))} with {__version__}\n")
 
 
-def _note_other_settings(out: Path, wanted: dict[str, dict], stream) -> None:
+def _note_other_settings(out: Path, wanted: dict[str, list], stream) -> None:
     """Appending (not resuming) to a file whose records of these models were made with other settings is
     allowed (each record carries its own), but said once, so a mixed file is never a surprise."""
     try:
@@ -156,7 +169,7 @@ def _note_other_settings(out: Path, wanted: dict[str, dict], stream) -> None:
             for r in records
             if r["model"] in wanted
             and isinstance(r.get("settings"), dict)
-            and _comparable(r["settings"]) != _comparable(wanted[r["model"]])
+            and all(_comparable(r["settings"]) != _comparable(w) for w in wanted[r["model"]])
         }
     )
     if models:
@@ -204,8 +217,12 @@ def run_fits(
     for name in model_names:
         get_model(name)  # unknown names fail before any work
     cfg_of = {name: model_configs.get(name, config) for name in model_names}
-    settings = {name: fit_settings(cfg) for name, cfg in cfg_of.items()}
     materials, skipped = load_inputs(data_specs)
+    # a model's settings: one per set kind its pairs use (isotropic, 4-D; `pair_config`)
+    settings = {
+        name: [fit_settings(c) for c in dict.fromkeys(pair_config(cfg, get_model(name), m) for m in materials)]
+        for name, cfg in cfg_of.items()
+    }
     for why in skipped:
         stream.write(f"skipped: {why}\n")
     out = Path(out)
@@ -231,21 +248,24 @@ def run_fits(
         progress.show(f"sampling {', '.join(m.name for m in chunk)}")
         sampled = {}  # per pair of sets: {material name: (coarse, full)}, shared by the models that use them
         for model, mats in todo:
-            cfg = cfg_of[model]
-            sets = (cfg.coarse_stride, cfg.full_stride)
-            if sets not in sampled:
-                sampled[sets] = _sample_each(chunk, cfg, bad, written.skipped, stream)
-            ok = [m for m in mats if m.name in sampled[sets]]
-            progress.done += len(mats) - len(ok)
-            if not ok:
-                continue
-            data_c = np.stack([sampled[sets][m.name][0] for m in ok])
-            data_f = np.stack([sampled[sets][m.name][1] for m in ok])
-            for res in fit_sampled(ok, data_c, data_f, model, cfg):
-                rec = {**res.to_json(), "settings": settings[model]}
-                results_io.append_result(out, rec)
-                written.append(rec)
-                progress.step(1, f"{model:<18} {res.material:<28} error {res.error:.4g}")
+            by_cfg: dict[FitConfig, list] = {}  # the chunk's materials of this model, by their pair's config
+            for m in mats:
+                by_cfg.setdefault(pair_config(cfg_of[model], get_model(model), m), []).append(m)
+            for cfg, group in by_cfg.items():
+                sets = _set_key(cfg)
+                if sets not in sampled:
+                    sampled[sets] = _sample_each(chunk, cfg, bad, written.skipped, stream)
+                ok = [m for m in group if m.name in sampled[sets]]
+                progress.done += len(group) - len(ok)
+                if not ok:
+                    continue
+                data_c = np.stack([sampled[sets][m.name][0] for m in ok])
+                data_f = np.stack([sampled[sets][m.name][1] for m in ok])
+                for res in fit_sampled(ok, data_c, data_f, model, cfg):
+                    rec = {**res.to_json(), "settings": fit_settings(cfg)}
+                    results_io.append_result(out, rec)
+                    written.append(rec)
+                    progress.step(1, f"{model:<18} {res.material:<28} error {res.error:.4g}")
     if bad and len(bad) == len(materials):
         raise DataError(f"no usable input: {len(written.skipped)} skipped (named above); nothing was fitted")
     return written

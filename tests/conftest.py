@@ -5,11 +5,36 @@ place, never copied into the repository; tests that need it use the fixtures bel
 reason on a machine that lacks it.
 """
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
-import brdffit
+
+def _legacy_cpu_runtime() -> None:
+    """Run the suite on XLA's legacy CPU runtime where this jaxlib still has it.
+
+    Measured on the 2-core machine (SGD's registry recovery test): XLA compilation of the fit's program 54 s →
+    32 s and its run 7.7 s → 2.3 s; the suite is dominated by compiling small programs and running them on small
+    measurement sets, where the legacy runtime's lower per-op overhead shows. Numerics are the same programs.
+    The flag is deprecated (XLA warns), and an unknown XLA flag aborts the process, so it is probed once in a
+    subprocess and set only if accepted; `BRDFFIT_TEST_XLA_RUNTIME=default` turns this off. The package itself
+    never sets it (users get the default runtime)."""
+    flag = "--xla_cpu_use_thunk_runtime=false"
+    if os.environ.get("BRDFFIT_TEST_XLA_RUNTIME") == "default" or "thunk_runtime" in os.environ.get("XLA_FLAGS", ""):
+        return
+    env = {**os.environ, "XLA_FLAGS": f"{os.environ.get('XLA_FLAGS', '')} {flag}".strip()}
+    probe = subprocess.run([sys.executable, "-c", "import jax.numpy as j; j.zeros(1).block_until_ready()"],
+                           env=env, capture_output=True, timeout=120)
+    if probe.returncode == 0:
+        os.environ["XLA_FLAGS"] = env["XLA_FLAGS"]
+
+
+_legacy_cpu_runtime()  # before jax is imported (XLA reads XLA_FLAGS when the CPU client starts)
+
+import brdffit  # noqa: E402
 
 brdffit.enable_x64()  # the numerics under test run in float64 (brdffit.precision)
 

@@ -1,6 +1,7 @@
 """Exported Mitsuba 3 XML against Mitsuba itself (`scalar_rgb`): every file loads with `mitsuba.load_file`, its
 eval matches our model at ≥ 500 random direction pairs (≤ 1e-3 where export.json says exact, and equal to the
-reported max_rel_dev ±10% where not, checked at the standard set's worst direction), and a round-trip render:
+reported max_rel_dev ±10% where not, checked at the standard set's worst direction; the anisotropic GGX and
+Beckmann fits through Mitsuba's alpha_u/alpha_v, on the 4-D standard set), and a round-trip render:
 Mitsuba's render of the exported sphere against `brdffit render`'s of the same fit in the same scene."""
 
 import json
@@ -20,6 +21,7 @@ from brdffit.export import export_results  # noqa: E402
 from brdffit.export.base import max_rel_dev, rel_dev  # noqa: E402
 from brdffit.export.mitsuba import express  # noqa: E402
 from brdffit.measure import measurement_set  # noqa: E402
+from brdffit.measure_aniso import anisotropic_set  # noqa: E402
 from brdffit.models import get_model  # noqa: E402
 
 ROUGH = {"specular_reflectance": [0.9, 0.75, 0.5], "alpha": 0.12, "eta": [0.2, 0.92, 1.1], "k": [3.9, 2.45, 2.14]}
@@ -40,6 +42,16 @@ RECORDS = [
         "material": "paint",
         "model": "beckmann",
         "params": {"kd": [0.1, 0.3, 0.2], "ks": [0.3, 0.3, 0.3], "alpha": 0.25, "f0": 0.3},
+    },
+    {
+        "material": "brushed",
+        "model": "ggx-aniso",
+        "params": {"kd": [0.02, 0.02, 0.02], "ks": [0.8, 0.8, 0.8], "alpha_x": 0.06, "alpha_y": 0.3, "f0": 0.6},
+    },
+    {
+        "material": "satin",
+        "model": "beckmann-aniso",
+        "params": {"kd": [0.2, 0.05, 0.1], "ks": [0.3, 0.2, 0.2], "alpha_x": 0.35, "alpha_y": 0.1, "f0": 0.1},
     },
 ]
 N_PAIRS = 600
@@ -99,7 +111,7 @@ def exported(tmp_path_factory):
 
 def test_exactness_is_as_documented(exported):
     _, entries = exported
-    assert [e["exact"] for e in entries] == [True, True, True, False, False]
+    assert [e["exact"] for e in entries] == [True, True, True, False, False, False, False]
     assert entries[2]["file"] == "gold_microfacet-ggx-smith-separable-conductor.xml"
     assert all(e["max_rel_dev"] > 1e-2 for e in entries[3:])  # the approximations are visible
 
@@ -111,7 +123,7 @@ def test_mitsuba_eval_matches_reported_deviation(exported, i):
     bsdf = mi.load_file(str(out / entry["file"]))
     model = get_model(rec["model"])
     p = model.params_from(rec["params"])
-    alpha = float(np.mean(rec["params"].get("alpha", 0.2)))
+    alpha = float(np.mean(rec["params"].get("alpha", rec["params"].get("alpha_x", 0.2))))
     wi, wo = _pairs(N_PAIRS, 40 + i, alpha)
     ours = np.asarray(model.eval(p, jnp.asarray(wi), jnp.asarray(wo)))
     dev = np.asarray(rel_dev(jnp.asarray(mitsuba_f(bsdf, wi, wo)), jnp.asarray(ours)))
@@ -121,8 +133,8 @@ def test_mitsuba_eval_matches_reported_deviation(exported, i):
     else:
         reported = entry["max_rel_dev"]
         assert dev.max() <= 1.1 * reported
-        # at the standard set's worst direction Mitsuba shows the reported deviation
-        mset = measurement_set()
+        # at the standard set's worst direction Mitsuba shows the reported deviation (the 4-D one: anisotropic)
+        mset = anisotropic_set("standard") if model.anisotropic else measurement_set()
         ex = express(rec["model"], rec["params"])
         d, j = max_rel_dev(ex.evaluate, model, rec["params"], mset, with_argmax=True)
         assert d == pytest.approx(reported, rel=1e-12)
@@ -188,3 +200,21 @@ def test_round_trip_render(exported, i):
     rel = np.abs(ours - theirs)[mask].sum() / theirs[mask].sum()
     mirrored = np.abs(ours[:, ::-1] - theirs)[mask].sum() / theirs[mask].sum()
     assert rel <= 0.01 < mirrored, (rel, mirrored)  # and the comparison sees the image's orientation
+
+
+def test_blend_reflectances_stay_in_mitsubas_range(tmp_path):
+    """kd + ks ≤ 1 per channel maximum: an exact blend with both reflectances ≤ 1 (Mitsuba refuses more); beyond,
+    clipped to 1 with a note, and the file still loads."""
+    from brdffit.export.mitsuba import to_xml
+
+    for kd, ks, clipped in (([0.3, 0.1, 0.05], [0.7, 0.7, 0.7], False), ([0.5, 0.4, 0.3], [0.9, 0.9, 0.9], True)):
+        ex = express("ggx", {"kd": kd, "ks": ks, "alpha": 0.2, "f0": 0.04})
+        assert any("clipped" in n for n in ex.notes) == clipped
+        path = tmp_path / "m.xml"
+        path.write_text(to_xml(ex, "m"))
+        mi.load_file(str(path))
+        if not clipped:  # the blend is the sum kd/π + lobe: Mitsuba's value matches ours up to the lobe's terms
+            wi = np.array([[0.0, 0.0, 1.0]])
+            wo = np.array([[0.6, 0.0, 0.8]])
+            np.testing.assert_allclose(mitsuba_f(mi.load_file(str(path)), wi, wo),
+                                       np.asarray(ex.evaluate(jnp.asarray(wi), jnp.asarray(wo))), rtol=1e-4)

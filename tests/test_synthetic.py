@@ -66,3 +66,48 @@ def test_noise_is_seeded_multiplicative_and_unbiased():
 def test_bad_specs(spec):
     with pytest.raises(DataError):
         load_materials(spec)
+
+
+# ------------------------------------------------------------------------------------- anisotropic targets
+
+
+def test_anisotropic_bank_is_documented_and_outside_the_fitted_family():
+    assert len(synthetic.ANISOTROPIC_BANK) >= 3
+    assert not set(synthetic.anisotropic_names()) & set(synthetic.names())  # synthetic:all stays isotropic
+    assert any(t.tangent_angle != 0 for t in synthetic.ANISOTROPIC_BANK)  # a rotated-tangent case
+    for t in synthetic.ANISOTROPIC_BANK:
+        assert t.description and t.anisotropic
+        assert len(t.components) > 1, t.name  # a sum: no single fitted model is the target
+    mats = load_materials("synthetic:anisotropic")
+    assert [m.name for m in mats] == synthetic.anisotropic_names() and all(m.anisotropic for m in mats)
+    assert not any(m.anisotropic for m in load_materials("synthetic:all"))
+
+
+@pytest.mark.parametrize("name", synthetic.anisotropic_names())
+def test_anisotropic_targets_are_finite_positive_reciprocal_and_depend_on_phi_h(name):
+    from brdffit.geometry import half_diff_to_io
+
+    (mat,) = load_materials(f"synthetic:{name}")
+    wi, wo = np.asarray(MSET.wi), np.asarray(MSET.wo)
+    v = np.asarray(mat.evaluate(wi, wo))
+    assert np.all(np.isfinite(v)) and np.all(v >= 0) and v.max() > 0
+    np.testing.assert_allclose(np.asarray(mat.evaluate(wo, wi)), v, rtol=1e-9, atol=1e-12)
+    flip = np.array([1.0, 1.0, -1.0])
+    assert np.all(np.asarray(mat.evaluate(wi * flip, wo)) == 0)
+    # near the specular peak (θh 0.1, θd 0.3), turning the half vector's azimuth changes the value (by > 2×)
+    th, td, pd = np.full(36, 0.1), np.full(36, 0.3), np.full(36, 1.0)
+    ph = np.linspace(0, np.pi, 36, endpoint=False)
+    a, b = half_diff_to_io(jnp.asarray(th), jnp.asarray(ph), jnp.asarray(td), jnp.asarray(pd))
+    g = np.asarray(mat.evaluate(a, b))[:, 1]
+    assert g.max() > 2.0 * g.min(), (name, g.min(), g.max())
+
+
+def test_the_rotated_target_is_its_components_in_the_rotated_frame():
+    (mat,) = load_materials("synthetic:brushed-steel-rotated")
+    recipe = synthetic.RECIPES["brushed-steel-rotated"]
+    c, s = np.cos(recipe.tangent_angle), np.sin(recipe.tangent_angle)
+    rot = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # world -> tangent frame (rotation by −angle)
+    wi, wo = np.asarray(MSET.wi), np.asarray(MSET.wo)
+    want = sum(np.asarray(get_model(n).eval(get_model(n).params_from(p), wi @ rot.T, wo @ rot.T))
+               for n, p in recipe.components)
+    np.testing.assert_allclose(np.asarray(mat.evaluate(wi, wo)), want, rtol=1e-12, atol=1e-300)

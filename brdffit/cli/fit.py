@@ -8,7 +8,9 @@ from brdffit.batch import run_fits, summary_table
 from brdffit.fit import FitConfig
 from brdffit.models import fitted_models
 
-QUICK = {"full_stride": (1, 2, 4), "coarse_stride": (1, 4, 8)}  # --quick: the subsampled sets
+# --quick: the subsampled sets (isotropic strides; for the 4-D sets the coarse resolution as the full set)
+QUICK = {"full_stride": (1, 2, 4), "coarse_stride": (1, 4, 8), "full_resolution": "coarse",
+         "coarse_resolution": (12, 8, 12, 24)}
 
 
 def add_arguments(p) -> None:
@@ -62,6 +64,12 @@ def add_arguments(p) -> None:
         help="materials per vmapped batch (default: the number of JAX devices)",
     )
     p.add_argument(
+        "--anisotropic",
+        action="store_true",
+        help="fit and score every pair on the 4-D sets over (θh, φh, θd, φd) (docs/metric.md, 'Anisotropic "
+        "measurement sets'); without it a pair uses them when its model or its material is anisotropic",
+    )
+    p.add_argument(
         "--quick",
         action="store_true",
         help="fit and score on a subsampled set (stride 2 in θd, 4 in φd) instead of the standard set "
@@ -81,7 +89,7 @@ def run(args) -> int:
     for name in args.model:
         models.extend(fitted_models() if name == "fitted" else [name])
     models = list(dict.fromkeys(models))
-    config = FitConfig(metric=args.metric, **(QUICK if args.quick else {}))
+    config = FitConfig(metric=args.metric, anisotropic=args.anisotropic, **(QUICK if args.quick else {}))
     written = run_fits(
         args.data,
         models,

@@ -24,6 +24,8 @@ class Material:
     shader: optional (fn, params) with fn(params, wi, wo) = evaluate(wi, wo), params a pytree of arrays — the
         same function for every material of its kind (an NBRDF network's weights, a synthetic recipe's component
         params), so that the renderer compiles one pass for all of them (`brdffit.render.scene.from_measured`).
+    anisotropic: True when the reflectance depends on the azimuth φh of the half vector (a brushed metal, a
+        satin): `brdffit fit` then fits and scores every model on the 4-D sets (`brdffit.measure_aniso`).
     """
 
     name: str
@@ -32,6 +34,7 @@ class Material:
     evaluate: Callable
     sampler: Callable | None = None
     shader: tuple | None = None
+    anisotropic: bool = False
 
     def sample(self, mset):
         """Values (N, 3) on a measurement set (`brdffit.measure.MeasurementSet`; NaN in invalid bins)."""

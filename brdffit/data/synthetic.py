@@ -6,10 +6,15 @@ clearcoat and sheen, a retro-reflective felt, a metallic paint with a wide flake
 None is a member of the fitted family, so every fitted model has a non-zero error on them, and the bank
 needs no download: `brdffit report` with no DATA runs on `synthetic:all`.
 
-Specs: `synthetic:NAME`, `synthetic:all`, optionally with seeded multiplicative noise
+Three anisotropic targets (a brushed aluminium, a satin with crossed lobes, a brushed steel whose tangent is
+rotated 30° from the measurement axis) form `ANISOTROPIC_BANK`: their Materials say `anisotropic`, so they are
+fitted on the 4-D sets, and `synthetic:all` (the isotropic report's bank) leaves them out.
+
+Specs: `synthetic:NAME`, `synthetic:all`, `synthetic:anisotropic`, optionally with seeded multiplicative noise
 `synthetic:NAME?noise=0.05&seed=1`: on a measurement set each bin is multiplied by exp(σ z − σ²/2)
 (lognormal, unbiased in the mean), z ~ N(0, 1) drawn per MERL bin from a key of (seed, NAME), so the same bin
-gets the same noise on every measurement set. `evaluate` (used by the renderer) stays noise-free.
+gets the same noise on every measurement set (on the 4-D sets a MERL bin spans φh: its bins at one
+(θh, θd, φd) share one z). `evaluate` (used by the renderer) stays noise-free.
 """
 
 from __future__ import annotations
@@ -37,6 +42,16 @@ class Recipe:
     description: str
     components: tuple  # ((model name, params dict | callable returning one), ...)
     material_class: str  # diffuse | plastic | metal | fabric | paint
+    # the angle (rad) from the measurement frame's x axis to the material's tangent, about the normal: the
+    # components are evaluated at directions rotated by −tangent_angle (0: the tangent is the x axis)
+    tangent_angle: float = 0.0
+
+    @property
+    def anisotropic(self) -> bool:
+        """True when a component is an anisotropic model (`Model.anisotropic`)."""
+        from brdffit.models import get_model
+
+        return any(get_model(name).anisotropic for name, _ in self.components)
 
 
 def _conductor(metal: str) -> dict:
@@ -176,11 +191,56 @@ BANK: tuple[Recipe, ...] = (
     ),
 )
 
-RECIPES = {t.name: t for t in BANK}
+#: anisotropic targets (`Recipe.anisotropic`): fitted and scored on the 4-D sets (`brdffit.measure_aniso`), so
+#: not in `synthetic:all` (whose report is on the isotropic sets); `synthetic:anisotropic` names them all
+ANISOTROPIC_BANK: tuple[Recipe, ...] = (
+    Recipe(
+        "brushed-aluminium",
+        "brushed aluminium: anisotropic Beckmann (αx 0.05 along the brushing, αy 0.3), F0 0.9, under an isotropic "
+        "GGX haze (α 0.4)",
+        (
+            ("beckmann-aniso", {"kd": [0, 0, 0], "ks": [0.91, 0.92, 0.93], "alpha_x": 0.05, "alpha_y": 0.3,
+                                "f0": 0.9}),
+            ("ggx", {"kd": [0.01, 0.01, 0.01], "ks": [0.12, 0.12, 0.13], "alpha": 0.4, "f0": 0.9}),
+        ),
+        "metal",
+    ),
+    Recipe(
+        "satin",
+        "satin weave: a strong warp lobe (anisotropic Ward, αx 0.07, αy 0.35) and a weaker weft lobe across it "
+        "(αx 0.35, αy 0.07), on an Oren–Nayar base (σ 0.5 rad)",
+        (
+            ("oren-nayar", {"kd": [0.35, 0.05, 0.12], "sigma": 0.5}),
+            ("ward-aniso", {"kd": [0, 0, 0], "ks": [0.30, 0.12, 0.18], "alpha_x": 0.07, "alpha_y": 0.35}),
+            ("ward-aniso", {"kd": [0, 0, 0], "ks": [0.10, 0.04, 0.06], "alpha_x": 0.35, "alpha_y": 0.07}),
+        ),
+        "fabric",
+    ),
+    Recipe(
+        "brushed-steel-rotated",
+        "brushed steel whose brushing runs at 30° to the measurement x axis: anisotropic GGX (α 0.04 along, 0.25 "
+        "across the brushing), F0 0.55, a faint diffuse",
+        (
+            ("lambert", {"kd": [0.02, 0.02, 0.02]}),
+            ("ggx-aniso", {"kd": [0, 0, 0], "ks": [0.75, 0.74, 0.72], "alpha_x": 0.04, "alpha_y": 0.25,
+                           "f0": 0.55}),
+        ),
+        "metal",
+        tangent_angle=0.5235987755982988,
+    ),
+)
+
+RECIPES = {t.name: t for t in BANK + ANISOTROPIC_BANK}
 
 
 def names() -> list[str]:
+    """The isotropic bank (`synthetic:all`)."""
     return [t.name for t in BANK]
+
+
+def anisotropic_names() -> list[str]:
+    """The anisotropic bank (`synthetic:anisotropic`)."""
+    return [t.name for t in ANISOTROPIC_BANK]
 
 
 def _components(recipe: Recipe):
@@ -194,16 +254,30 @@ def _components(recipe: Recipe):
     return tuple(out)
 
 
+def _rotate_z(w, angle):
+    """w (..., 3) rotated by `angle` about the normal (z)."""
+    c, s = jnp.cos(angle), jnp.sin(angle)
+    return jnp.stack([c * w[..., 0] - s * w[..., 1], s * w[..., 0] + c * w[..., 1], w[..., 2]], axis=-1)
+
+
 @functools.cache
-def _sum_shader(model_names: tuple) -> Callable:
+def _sum_shader(model_names: tuple, rotated: bool = False) -> Callable:
     """shader(params, wi, wo) = Σ_j model_j.eval(params[j], wi, wo): one function per list of component models,
-    shared by every recipe built from them."""
+    shared by every recipe built from them. With `rotated`, params is (components, tangent_angle) and the
+    components see the directions in the tangent's frame (rotated by −tangent_angle about z)."""
     from brdffit.models import get_model
 
     models = [get_model(n) for n in model_names]
 
-    def shader(params, wi, wo):
+    def summed(params, wi, wo):
         return sum(m.eval(p, wi, wo) for m, p in zip(models, params, strict=True))
+
+    if not rotated:
+        return summed
+
+    def shader(params, wi, wo):
+        comps, angle = params
+        return summed(comps, _rotate_z(wi, -angle), _rotate_z(wo, -angle))
 
     return shader
 
@@ -211,8 +285,12 @@ def _sum_shader(model_names: tuple) -> Callable:
 @functools.cache
 def shader(name: str) -> tuple:
     """(fn, params) of the noise-free target `name`: fn(params, wi, wo) sums its components (`Material.shader`)."""
-    comps = _components(RECIPES[name])
-    return _sum_shader(tuple(model.name for model, _ in comps)), tuple(p for _, p in comps)
+    recipe = RECIPES[name]
+    comps = _components(recipe)
+    params = tuple(p for _, p in comps)
+    rotated = recipe.tangent_angle != 0.0
+    fn = _sum_shader(tuple(model.name for model, _ in comps), rotated)
+    return fn, ((params, jnp.asarray(recipe.tangent_angle, jnp.float64)) if rotated else params)
 
 
 @functools.cache
@@ -264,10 +342,13 @@ def load(spec_name: str):
     base, noise, seed = _parse(spec_name)
     if base == "all":
         chosen = names()
+    elif base == "anisotropic":
+        chosen = anisotropic_names()
     elif base in RECIPES:
         chosen = [base]
     else:
-        raise DataError(f"unknown synthetic target {base!r}; available: all, {', '.join(names())}")
+        raise DataError(f"unknown synthetic target {base!r}; available: all, anisotropic, "
+                        f"{', '.join(names() + anisotropic_names())}")
     out = []
     for name in chosen:
         evaluate = evaluator(name)
@@ -282,7 +363,7 @@ def load(spec_name: str):
 
         source = f"synthetic:{name}" + (f"?noise={noise:g}&seed={seed}" if noise > 0 else "")
         out.append(Material(name=label, source=source, kind="synthetic", evaluate=evaluate, sampler=sampler,
-                            shader=shader(name)))
+                            shader=shader(name), anisotropic=RECIPES[name].anisotropic))
     return out
 
 

@@ -3,9 +3,10 @@
 `export_results(records, fmt, out, materials, models)` writes `{material}_{model}.{ext}` (':' in a model name
 written as '-') per selected results.jsonl record, plus `out/export.json`: one entry per file with
 `file, material, model, format, exact, max_rel_dev` (and `notes` on what is approximated), where
-max_rel_dev = max over the standard measurement set's directions of max_c |f_target,c − f_ours,c| / max_c f_ours,c
-and exact = max_rel_dev ≤ 1e-3. Every (material, model) is checked and expressed before anything is written;
-the files are written into a temporary folder beside `out` and moved in at the end, so a failure leaves
+max_rel_dev = max over the standard measurement set's directions (the 4-D standard set,
+`brdffit.measure_aniso`, for an anisotropic model) of max_c |f_target,c − f_ours,c| / max_c f_ours,c and
+exact = max_rel_dev ≤ 1e-3. Every (material, model) is checked and expressed before anything is written; the
+files are written into a temporary folder beside `out` and moved in at the end, so a failure leaves
 `out` as it was.
 """
 
@@ -98,13 +99,23 @@ def express(fmt: str, record: dict) -> Exported:
 def export_results(records: list[dict], fmt: str, out, materials=(), models=(), source="results", mset=None):
     """Write the export (see the module docstring); returns the export.json entries."""
     from brdffit.measure import measurement_set
+    from brdffit.measure_aniso import anisotropic_set
     from brdffit.models import get_model
 
     _float64()
     mod = format_module(fmt)
     chosen = select(records, tuple(materials), tuple(models), source)
     exported = [(rec, express(fmt, rec)) for rec in chosen]  # everything checked before anything is written
-    mset = measurement_set() if mset is None else mset
+    msets = {}  # the standard set of each kind: isotropic, and the 4-D one for anisotropic models
+
+    def set_for(model):
+        if mset is not None:
+            return mset
+        kind = bool(model.anisotropic)
+        if kind not in msets:
+            msets[kind] = anisotropic_set("standard") if kind else measurement_set()
+        return msets[kind]
+
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ExportError(f"{out}: exists and is not a directory")
@@ -115,7 +126,8 @@ def export_results(records: list[dict], fmt: str, out, materials=(), models=(), 
         for rec, ex in exported:
             name = file_name(rec["material"], rec["model"], mod.EXTENSION)
             mod.write(tmp / name, ex, Path(name).stem)
-            dev = max_rel_dev(ex.evaluate, get_model(rec["model"]), rec["params"], mset)
+            model = get_model(rec["model"])
+            dev = max_rel_dev(ex.evaluate, model, rec["params"], set_for(model))
             entry = {
                 "file": name,
                 "material": rec["material"],

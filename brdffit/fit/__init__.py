@@ -15,6 +15,7 @@ from brdffit.fit.engine import (  # noqa: F401
     fit_materials,
     fit_sampled,
     named_params,
+    pair_config,
     projection,
     sample_materials,
     start_grid,

@@ -26,7 +26,7 @@ from __future__ import annotations
 import functools
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import jax
 import jax.numpy as jnp
@@ -113,6 +113,16 @@ def config_sets(config: FitConfig) -> tuple[MeasurementSet, MeasurementSet]:
     if config.anisotropic:
         return anisotropic_set(config.coarse_resolution), anisotropic_set(config.full_resolution)
     return measurement_set(config.coarse_stride), measurement_set(config.full_stride)
+
+
+def pair_config(config: FitConfig, model, material) -> FitConfig:
+    """The config of one (material, model) pair: the 4-D sets (`FitConfig.anisotropic`) when the model or the
+    material is anisotropic, so that every model fitted to an anisotropic target is scored on one 4-D set and an
+    anisotropic model never sees the isotropic set (where φh = 0 leaves its second roughness unconstrained)."""
+    model = get_model(model) if isinstance(model, str) else model
+    if config.anisotropic or not (model.anisotropic or getattr(material, "anisotropic", False)):
+        return config
+    return replace(config, anisotropic=True)
 
 
 @dataclass
@@ -367,7 +377,10 @@ def fit_sampled(materials: Sequence, data_c, data_f, model_name: str, config: Fi
 
 
 def fit_materials(materials: Sequence, model_name: str, config: FitConfig = FitConfig()) -> list[FitResult]:
-    """Fit `model_name` to `materials` (brdffit.data.material.Material) as one batch; returns FitResults."""
+    """Fit `model_name` to `materials` (brdffit.data.material.Material) as one batch; returns FitResults. The
+    batch is fitted on the 4-D sets when the model or one of the materials is anisotropic (`pair_config`)."""
+    for mat in materials:
+        config = pair_config(config, model_name, mat)
     data_c, data_f = sample_materials(materials, config)
     return fit_sampled(materials, data_c, data_f, model_name, config)
 

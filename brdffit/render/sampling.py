@@ -63,24 +63,32 @@ def pdf_cosine(wi: V):
 # ---------------------------------------------------------------- GGX visible normals
 
 
-def ggx_d(h: V, alpha):
-    """GGX / Trowbridge–Reitz NDF α² / (π (cos²θh (α² − 1) + 1)²), zero below the horizon."""
+def ggx_d(h: V, alpha, alpha_y=None):
+    """GGX / Trowbridge–Reitz NDF α² / (π (cos²θh (α² − 1) + 1)²), zero below the horizon. With `alpha_y`
+    the anisotropic form 1 / (π αx αy (hx²/αx² + hy²/αy² + hz²)²) (Heitz 2014, Eq. 85; αx = `alpha`)."""
+    if alpha_y is not None:
+        q = h.x * h.x / (alpha * alpha) + h.y * h.y / (alpha_y * alpha_y) + h.z * h.z
+        return jnp.where(h.z > 0, 1.0 / (F32(np.pi) * alpha * alpha_y * q * q), 0.0)
     a2 = alpha * alpha
     den = h.z * h.z * (a2 - 1.0) + 1.0
     return jnp.where(h.z > 0, a2 / (F32(np.pi) * den * den), 0.0)
 
 
-def ggx_g1(w: V, alpha):
-    """Smith masking for GGX, 2 / (1 + √(1 + α² tan²θ))."""
+def ggx_g1(w: V, alpha, alpha_y=None):
+    """Smith masking for GGX, 2 / (1 + √(1 + α² tan²θ)); with `alpha_y` α² tan²θ is (αx² wx² + αy² wy²)/wz²
+    (Heitz 2014, Eq. 86: the projected roughness)."""
     c2 = jnp.maximum(w.z * w.z, 1e-12)
+    if alpha_y is not None:
+        return 2.0 / (1.0 + jnp.sqrt(1.0 + (alpha * alpha * w.x * w.x + alpha_y * alpha_y * w.y * w.y) / c2))
     tan2 = jnp.maximum(0.0, 1.0 - c2) / c2
     return 2.0 / (1.0 + jnp.sqrt(1.0 + alpha * alpha * tan2))
 
 
-def sample_ggx_vndf_normal(wo: V, alpha, u1, u2) -> V:
+def sample_ggx_vndf_normal(wo: V, alpha, u1, u2, alpha_y=None) -> V:
     """Heitz 2018, Listing 1: a microfacet normal h (h_z ≥ 0) from the distribution of normals visible from
-    wo (wo_z ≥ 0), D_wo(h) = G1(wo) max(0, wo·h) D(h) / wo_z."""
-    vh = vec.normalize(V(alpha * wo.x, alpha * wo.y, wo.z))
+    wo (wo_z ≥ 0), D_wo(h) = G1(wo) max(0, wo·h) D(h) / wo_z; anisotropic (αx = `alpha`, αy) with `alpha_y`."""
+    ay = alpha if alpha_y is None else alpha_y
+    vh = vec.normalize(V(alpha * wo.x, ay * wo.y, wo.z))
     lensq = vh.x * vh.x + vh.y * vh.y
     pos = lensq > 0
     inv = jnp.where(pos, jax.lax.rsqrt(jnp.where(pos, lensq, 1.0)), 0.0)
@@ -93,20 +101,20 @@ def sample_ggx_vndf_normal(wo: V, alpha, u1, u2) -> V:
     s = 0.5 * (1.0 + vh.z)
     p2 = (1.0 - s) * jnp.sqrt(jnp.maximum(0.0, 1.0 - p1 * p1)) + s * p2
     nh = t1 * p1 + t2 * p2 + vh * jnp.sqrt(jnp.maximum(0.0, 1.0 - p1 * p1 - p2 * p2))
-    return vec.normalize(V(alpha * nh.x, alpha * nh.y, jnp.maximum(0.0, nh.z)))
+    return vec.normalize(V(alpha * nh.x, ay * nh.y, jnp.maximum(0.0, nh.z)))
 
 
-def sample_ggx_vndf(wo: V, alpha, u1, u2) -> V:
+def sample_ggx_vndf(wo: V, alpha, u1, u2, alpha_y=None) -> V:
     """Heitz 2018, Listing 1: a microfacet normal from the distribution of normals visible from wo
     (`sample_ggx_vndf_normal`), and the reflected direction wi = 2 (wo·h) h − wo."""
-    return vec.reflect(wo, sample_ggx_vndf_normal(wo, alpha, u1, u2))
+    return vec.reflect(wo, sample_ggx_vndf_normal(wo, alpha, u1, u2, alpha_y))
 
 
-def pdf_ggx_vndf(wi: V, wo: V, alpha):
+def pdf_ggx_vndf(wi: V, wo: V, alpha, alpha_y=None):
     """Density (solid angle) of `sample_ggx_vndf` producing wi: G1(wo) D(h) / (4 wo_z), h = (wi+wo)/|·|."""
     h = vec.normalize(wi + wo)
     woz = jnp.maximum(wo.z, 1e-8)
-    p = ggx_g1(wo, alpha) * ggx_d(h, alpha) / (4.0 * woz)
+    p = ggx_g1(wo, alpha, alpha_y) * ggx_d(h, alpha, alpha_y) / (4.0 * woz)
     return jnp.where((wi.z > 0) & (vec.dot(wo, h) > 0), p, 0.0)
 
 

@@ -119,6 +119,10 @@ class Surface:
     k: tuple = (0.0, 0.0, 0.0)  # conductor k
     ior: float = 1.5  # dielectric, rough-dielectric
     roughness: float = 0.0  # rough-dielectric: GGX α
+    # an anisotropic BRDF (its value depends on the azimuth about the normal): shaded in the tangent frame of
+    # `brdffit.render.vec.tangent_frame` (x along the latitude lines about the world's up axis), not Duff's
+    anisotropic: bool = False
+    lobe_alpha_y: float | None = None  # anisotropic: the sampling GGX α along y (`lobe_alpha` is then along x)
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -131,6 +135,12 @@ class Surface:
         ok = self.shader is not None and _scalarizable(self.shader, *params_spec(params), 2)
         object.__setattr__(self, "_scalar_brdf", ok)
         object.__setattr__(self, "_scalar_tex", self.texture is not None and scalarizable(self.texture, 1))
+
+    @property
+    def lobe_alphas(self) -> tuple[float, float]:
+        """(αx, αy) of the anisotropic GGX VNDF that importance-samples the surface (both `lobe_alpha` when
+        isotropic)."""
+        return (self.lobe_alpha, self.lobe_alpha if self.lobe_alpha_y is None else self.lobe_alpha_y)
 
     def brdf(self, wi, wo):
         """f (..., 3) at the surface's params for local directions (arrays)."""
@@ -156,7 +166,7 @@ class Surface:
         """Everything of the surface a compiled render pass depends on except its params' values and
         lobe_alpha (hashable; the key of the pass cache)."""
         return (self.kind, self.shader, self.texture, *params_spec(self.params), self.reflectance, self.eta, self.k,
-                self.ior, self.roughness, self._scalar_brdf, self._scalar_tex)
+                self.ior, self.roughness, self.anisotropic, self._scalar_brdf, self._scalar_tex)
 
     def eval(self, wi, wo, p=None):
         """f (..., 3) for local directions (times the texture at world points p, if any)."""
@@ -169,7 +179,8 @@ class Surface:
 # ---------------------------------------------------------------- surface factories
 
 
-def from_shader(shader: Callable, params, name: str = "", lobe_alpha: float | None = None, texture=None) -> Surface:
+def from_shader(shader: Callable, params, name: str = "", lobe_alpha: float | None = None, texture=None,
+                anisotropic: bool = False, lobe_alpha_y: float | None = None) -> Surface:
     """A BRDF surface from a jax-traceable shader(params, wi, wo) -> (..., 3) (local frame) at `params` (a
     pytree of arrays). Every surface made from one shader object shares its traces and compiled render passes;
     a shader that loses accuracy in float32 is traced with x64 on (checked at these params)."""
@@ -179,7 +190,10 @@ def from_shader(shader: Callable, params, name: str = "", lobe_alpha: float | No
         safe, safe_jit = _safe_shader(shader, x64=True)
     if lobe_alpha is None:
         lobe_alpha = estimate_lobe_alpha(functools.partial(safe_jit, params))
-    return Surface(name=name, kind="brdf", shader=safe, params=params, texture=texture, lobe_alpha=float(lobe_alpha))
+        if anisotropic and lobe_alpha_y is None:  # the y axis's peak width: the slice in the y–z plane
+            lobe_alpha_y = estimate_lobe_alpha(functools.partial(safe_jit, params), axis=1)
+    return Surface(name=name, kind="brdf", shader=safe, params=params, texture=texture, lobe_alpha=float(lobe_alpha),
+                   anisotropic=anisotropic, lobe_alpha_y=None if lobe_alpha_y is None else float(lobe_alpha_y))
 
 
 def from_function(fn: Callable, name: str = "", lobe_alpha: float | None = None, texture=None) -> Surface:
@@ -268,7 +282,11 @@ def from_model(model, params: dict | None = None, name: str | None = None) -> Su
         model = get_model(model)  # 'microfacet:NDF:G:F' names included
     p = model.params_from(params or {})
     alpha = model.sampling_roughness(p) if model.sampling_roughness is not None else None
-    return from_shader(_model_shader(model), p, name=name or model.name, lobe_alpha=alpha)
+    alpha_y = None
+    if model.anisotropic and model.roughness_axes is not None:
+        alpha, alpha_y = model.roughness_axes(p)
+    return from_shader(_model_shader(model), p, name=name or model.name, lobe_alpha=alpha,
+                       anisotropic=model.anisotropic, lobe_alpha_y=alpha_y)
 
 
 def from_result(line: dict, name: str | None = None) -> Surface:
@@ -288,19 +306,22 @@ def from_measured(material, name: str | None = None) -> Surface:
     it, so materials of one kind share a compiled render pass."""
     if getattr(material, "shader", None) is not None:
         fn, params = material.shader
-        return from_shader(fn, params, name=name or material.name)
+        return from_shader(fn, params, name=name or material.name,
+                           anisotropic=getattr(material, "anisotropic", False))
     return from_function(material.evaluate, name=name or material.name)
 
 
-def estimate_lobe_alpha(brdf: Callable) -> float:
+def estimate_lobe_alpha(brdf: Callable, axis: int = 0) -> float:
     """GGX roughness matched to a BRDF's specular peak (used for BRDF importance sampling).
 
-    On the θd = 0 slice (wi = wo = h at angle θh from the normal) the BRDF is sampled at θh ∈ [0, 80°);
+    On the θd = 0 slice (wi = wo = h at angle θh from the normal, h in the x–z plane; `axis` 1: the y–z plane,
+    the second roughness of an anisotropic BRDF) the BRDF is sampled at θh ∈ [0, 80°);
     with the floor taken as its minimum over θh ∈ [45°, 80°) (the diffuse part), the angle θ½ where the
     peak above the floor falls to half is found, and α = tan θ½ / √(√2 − 1) — the GGX NDF's half width at
     half maximum, D(θ½) = D(0)/2, for small α. A flat slice (no peak) gives α = 1."""
     th = np.radians(np.linspace(0.0, 80.0, 161, endpoint=False))
-    w = np.stack([np.sin(th), np.zeros_like(th), np.cos(th)], -1).astype(np.float32)
+    s, z = np.sin(th), np.zeros_like(th)
+    w = np.stack([s, z, np.cos(th)] if axis == 0 else [z, s, np.cos(th)], -1).astype(np.float32)
     g = np.asarray(brdf(jnp.asarray(w), jnp.asarray(w)), np.float64).mean(axis=-1)
     g = np.where(np.isfinite(g), g, 0.0)
     floor = g[th >= np.radians(45.0)].min()

@@ -79,6 +79,9 @@ class Renderer:
             raise RenderError(f"depth must be ≥ 0 (got {self.settings.depth})")
         surfaces = scene.surfaces
         self._brdf_ids = [i for i, m in enumerate(surfaces) if not m.is_delta]
+        # one shading frame for every BRDF surface of the scene: the sphere's tangent frame when one of them is
+        # anisotropic (an isotropic BRDF is the same in any frame about n), else Duff's (`vec.frame`)
+        self._tangent_frame = any(getattr(m, "anisotropic", False) for m in surfaces)
         self._has_delta = any(m.is_delta for m in surfaces)
         self._glass_ids = {i: m for i, m in enumerate(surfaces) if m.kind in ("dielectric", "rough-dielectric")}
         self._rough_ids = {i: m for i, m in enumerate(surfaces) if m.kind == "rough-dielectric"}
@@ -89,9 +92,14 @@ class Renderer:
         self._env_light = self._env is not None and self._env.samples_light
         # the runtime inputs of the compiled pass: per surface (params, sampling α), delta surfaces ((), 1); and
         # the environment map's tables (`Environment.tables`)
-        surf_dyn = tuple(
-            (m.params, F32(np.clip(m.lobe_alpha, 0.02, 1.0))) if not m.is_delta else ((), F32(1.0)) for m in surfaces
-        )
+        # (with the tangent frame the sampling α is the pair (αx, αy) of the anisotropic VNDF, `Surface.lobe_alphas`)
+        def lobe(m):
+            if self._tangent_frame:
+                return np.clip(np.asarray(m.lobe_alphas, np.float32), 0.02, 1.0)
+            return F32(np.clip(m.lobe_alpha, 0.02, 1.0))
+
+        unit = np.ones(2, np.float32) if self._tangent_frame else F32(1.0)
+        surf_dyn = tuple((m.params, lobe(m)) if not m.is_delta else ((), unit) for m in surfaces)
         self.dyn = (surf_dyn, as_jax_tables(env))
         self.structure = (
             tuple(m.structure() for m in surfaces), freeze(scene.geometry), freeze(tuple(scene.lights)),
@@ -127,7 +135,7 @@ class Renderer:
         scene = self.scene
         sdyn, edyn = dyn
         p = hit.p
-        fr = vec.frame(nf)
+        fr = vec.tangent_frame(nf) if self._tangent_frame else vec.frame(nf)
         origin = self._spawn(p, nf)
         wo_l = vec.to_local(wo, fr)
         fr, origin, wo_l = barrier((fr, origin, wo_l))
@@ -138,14 +146,19 @@ class Renderer:
         env = self._env
         if env is not None:
             u = barrier(_numbers(rnd))
-            alpha = self._select(hit.surface, {i: sdyn[i][1] for i in self._brdf_ids}, F32(1.0))
-            wl = [smp.sample_cosine(u[0], u[1]), smp.sample_ggx_vndf(wo_l, alpha, u[2], u[3])]
+            if self._tangent_frame:  # anisotropic VNDF sampling at (αx, αy)
+                axy = self._select(hit.surface, {i: sdyn[i][1] for i in self._brdf_ids}, jnp.ones(2, F32))
+                alpha, alpha_y = axy[0], axy[1]
+            else:
+                alpha = self._select(hit.surface, {i: sdyn[i][1] for i in self._brdf_ids}, F32(1.0))
+                alpha_y = None
+            wl = [smp.sample_cosine(u[0], u[1]), smp.sample_ggx_vndf(wo_l, alpha, u[2], u[3], alpha_y)]
             ww = [vec.to_world(w, fr) for w in wl]
             if self._env_light:
                 ww.append(env.sample_light(u[4], u[5], edyn))
                 wl.append(vec.to_local(ww[-1], fr))
             wl, ww = barrier((wl, ww))
-            pdfs = [[smp.pdf_cosine(wli), smp.pdf_ggx_vndf(wli, wo_l, alpha)]
+            pdfs = [[smp.pdf_cosine(wli), smp.pdf_ggx_vndf(wli, wo_l, alpha, alpha_y)]
                     + ([env.light_pdf(wwi, edyn)] if self._env_light else []) for wli, wwi in zip(wl, ww, strict=True)]
             mis = barrier(smp.mis_weights(pdfs, self.settings.mis))
             for i, (wwi, wli) in enumerate(zip(ww, wl, strict=True)):

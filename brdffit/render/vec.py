@@ -143,6 +143,23 @@ def frame(n: V):
     return t, b, n
 
 
+def tangent_frame(n: V, up=(0.0, 1.0, 0.0)):
+    """A shading frame (t, b, n) whose tangent t runs along the latitude lines about the world axis `up`:
+    t = normalize(up × n), b = n × t — on a sphere the frame of its (u, v) parametrisation about `up` (as in
+    Mitsuba's sphere: ∂p/∂u along the azimuth), so an anisotropic BRDF's x axis (its `alpha_x`, `nu`) is the
+    horizontal direction of a lathe-turned or brushed sphere seen with `up` vertical. Within 1e-4 of the
+    poles, where up × n vanishes, Duff's frame (`onb`) is used instead."""
+    ux, uy, uz = (F32(c) for c in up)
+    cx, cy, cz = uy * n.z - uz * n.y, uz * n.x - ux * n.z, ux * n.y - uy * n.x
+    ln = jnp.sqrt(cx * cx + cy * cy + cz * cz)
+    ok = ln > F32(1e-4)
+    inv = 1.0 / jnp.where(ok, ln, F32(1.0))
+    t0, b0 = onb(n)
+    t = where(ok, V(cx * inv, cy * inv, cz * inv), t0)
+    b = where(ok, V(n.y * t.z - n.z * t.y, n.z * t.x - n.x * t.z, n.x * t.y - n.y * t.x), b0)
+    return t, b, n
+
+
 def barrier(x):
     """Materialise x once (`jax.lax.optimization_barrier`). XLA's CPU fusion would otherwise re-compute a
     shared elementwise chain inside every fusion that consumes it (several times over for a long shading
