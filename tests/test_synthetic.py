@@ -77,7 +77,10 @@ def test_anisotropic_bank_is_documented_and_outside_the_fitted_family():
     assert any(t.tangent_angle != 0 for t in synthetic.ANISOTROPIC_BANK)  # a rotated-tangent case
     for t in synthetic.ANISOTROPIC_BANK:
         assert t.description and t.anisotropic
-        assert len(t.components) > 1, t.name  # a sum: no single fitted model is the target
+        # outside every fitted model: a model that is not fitted, or two non-Lambertian lobes (a Lambert term
+        # beside one lobe is the fitted models' own kd/π)
+        lobes = [m for m, _ in t.components if m != "lambert"]
+        assert len(lobes) > 1 or not all(get_model(m).fitted for m in lobes), t.name
     mats = load_materials("synthetic:anisotropic")
     assert [m.name for m in mats] == synthetic.anisotropic_names() and all(m.anisotropic for m in mats)
     assert not any(m.anisotropic for m in load_materials("synthetic:all"))
@@ -111,3 +114,23 @@ def test_the_rotated_target_is_its_components_in_the_rotated_frame():
     want = sum(np.asarray(get_model(n).eval(get_model(n).params_from(p), wi @ rot.T, wo @ rot.T))
                for n, p in recipe.components)
     np.testing.assert_allclose(np.asarray(mat.evaluate(wi, wo)), want, rtol=1e-12, atol=1e-300)
+
+
+def test_the_rotated_target_is_sampled_and_rendered_in_its_tangent_frame():
+    """`Material.sample` (what the fitter sees) and the renderer's surface give the data in the material's
+    tangent frame: the unrotated components."""
+    from brdffit.render.scene import from_measured
+
+    (mat,) = load_materials("synthetic:brushed-steel-rotated")
+    assert mat.tangent_angle == synthetic.RECIPES["brushed-steel-rotated"].tangent_angle != 0
+    comps = synthetic.RECIPES["brushed-steel-rotated"].components
+    wi, wo = np.asarray(MSET.wi), np.asarray(MSET.wo)
+    want = sum(np.asarray(get_model(n).eval(get_model(n).params_from(p), wi, wo)) for n, p in comps)
+    np.testing.assert_allclose(np.asarray(mat.sample(MSET)), want, rtol=1e-12, atol=1e-300)
+    (noisy,) = load_materials("synthetic:brushed-steel-rotated?noise=0.1&seed=2")
+    ratio = np.asarray(noisy.sample(MSET)) / want
+    np.testing.assert_allclose(ratio[:, 0], ratio[:, 2], rtol=1e-12)  # one noise factor per bin, same frame
+    surface = from_measured(mat)
+    assert surface.anisotropic
+    got = np.asarray(surface.brdf(jnp.asarray(wi[:500], jnp.float32), jnp.asarray(wo[:500], jnp.float32)))
+    np.testing.assert_allclose(got, want[:500], rtol=2e-3, atol=1e-6 * want.max())

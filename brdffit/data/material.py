@@ -26,6 +26,11 @@ class Material:
         params), so that the renderer compiles one pass for all of them (`brdffit.render.scene.from_measured`).
     anisotropic: True when the reflectance depends on the azimuth φh of the half vector (a brushed metal, a
         satin): `brdffit fit` then fits and scores every model on the 4-D sets (`brdffit.measure_aniso`).
+    tangent_angle: the angle (rad, about the normal) from the data's x axis to the material's tangent, as a
+        measurement records the sample's orientation. `sample` and `in_tangent_frame` give the data in the
+        tangent's frame (x along the tangent), the frame the anisotropic models are written in, so that fits,
+        renders and exports of an anisotropic material need no rotation parameter. `evaluate` stays in the
+        data's own frame.
     """
 
     name: str
@@ -35,9 +40,24 @@ class Material:
     sampler: Callable | None = None
     shader: tuple | None = None
     anisotropic: bool = False
+    tangent_angle: float = 0.0
 
     def sample(self, mset):
-        """Values (N, 3) on a measurement set (`brdffit.measure.MeasurementSet`; NaN in invalid bins)."""
+        """Values (N, 3) on a measurement set (`brdffit.measure.MeasurementSet`; NaN in invalid bins), in the
+        material's tangent frame (`tangent_angle`)."""
         if self.sampler is not None:
             return jnp.asarray(self.sampler(mset))
-        return jnp.asarray(self.evaluate(mset.wi, mset.wo))
+        return jnp.asarray(self.in_tangent_frame(mset.wi, mset.wo))
+
+    def in_tangent_frame(self, wi, wo):
+        """f at directions given in the material's tangent frame: evaluate(R wi, R wo), R the rotation by
+        `tangent_angle` about the normal."""
+        if self.tangent_angle == 0.0:
+            return self.evaluate(wi, wo)
+        return self.evaluate(rotate_about_normal(wi, self.tangent_angle), rotate_about_normal(wo, self.tangent_angle))
+
+
+def rotate_about_normal(w, angle):
+    """w (..., 3) rotated by `angle` (rad) about the normal z."""
+    c, s = jnp.cos(angle), jnp.sin(angle)
+    return jnp.stack([c * w[..., 0] - s * w[..., 1], s * w[..., 0] + c * w[..., 1], w[..., 2]], axis=-1)

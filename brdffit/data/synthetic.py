@@ -28,7 +28,7 @@ from urllib.parse import parse_qsl
 import jax
 import jax.numpy as jnp
 
-from brdffit.data.material import Material
+from brdffit.data.material import Material, rotate_about_normal
 from brdffit.errors import DataError
 from brdffit.merl_grid import N_BINS  # noise is drawn per MERL bin
 
@@ -43,7 +43,8 @@ class Recipe:
     components: tuple  # ((model name, params dict | callable returning one), ...)
     material_class: str  # diffuse | plastic | metal | fabric | paint
     # the angle (rad) from the measurement frame's x axis to the material's tangent, about the normal: the
-    # components are evaluated at directions rotated by −tangent_angle (0: the tangent is the x axis)
+    # components are evaluated at directions rotated by −tangent_angle (0: the tangent is the x axis); the
+    # Material records it (`Material.tangent_angle`), as a measurement records its sample's orientation
     tangent_angle: float = 0.0
 
     @property
@@ -218,12 +219,15 @@ ANISOTROPIC_BANK: tuple[Recipe, ...] = (
     ),
     Recipe(
         "brushed-steel-rotated",
-        "brushed steel whose brushing runs at 30° to the measurement x axis: anisotropic GGX (α 0.04 along, 0.25 "
-        "across the brushing), F0 0.55, a faint diffuse",
+        "brushed steel whose brushing runs at 30° to the measurement x axis: a sharp anisotropic GGX lobe (α 0.04 "
+        "along, 0.25 across the brushing, F0 0.55) over a wider Beckmann one from the coarser scratches (α 0.15 "
+        "along, 0.6 across), a faint diffuse",
         (
             ("lambert", {"kd": [0.02, 0.02, 0.02]}),
             ("ggx-aniso", {"kd": [0, 0, 0], "ks": [0.75, 0.74, 0.72], "alpha_x": 0.04, "alpha_y": 0.25,
                            "f0": 0.55}),
+            ("beckmann-aniso", {"kd": [0, 0, 0], "ks": [0.15, 0.15, 0.14], "alpha_x": 0.15, "alpha_y": 0.6,
+                                "f0": 0.55}),
         ),
         "metal",
         tangent_angle=0.5235987755982988,
@@ -254,12 +258,6 @@ def _components(recipe: Recipe):
     return tuple(out)
 
 
-def _rotate_z(w, angle):
-    """w (..., 3) rotated by `angle` about the normal (z)."""
-    c, s = jnp.cos(angle), jnp.sin(angle)
-    return jnp.stack([c * w[..., 0] - s * w[..., 1], s * w[..., 0] + c * w[..., 1], w[..., 2]], axis=-1)
-
-
 @functools.cache
 def _sum_shader(model_names: tuple, rotated: bool = False) -> Callable:
     """shader(params, wi, wo) = Σ_j model_j.eval(params[j], wi, wo): one function per list of component models,
@@ -277,7 +275,7 @@ def _sum_shader(model_names: tuple, rotated: bool = False) -> Callable:
 
     def shader(params, wi, wo):
         comps, angle = params
-        return summed(comps, _rotate_z(wi, -angle), _rotate_z(wo, -angle))
+        return summed(comps, rotate_about_normal(wi, -angle), rotate_about_normal(wo, -angle))
 
     return shader
 
@@ -357,13 +355,17 @@ def load(spec_name: str):
         if noise > 0:
             label = f"{name}~noise{noise:g}-seed{seed}"
 
-            def sampler(mset, evaluate=evaluate, name=name):
+            angle = RECIPES[name].tangent_angle
+
+            def sampler(mset, evaluate=evaluate, name=name, angle=angle):
                 z = _noise_table(name, seed)[mset.index]
-                return evaluate(mset.wi, mset.wo) * jnp.exp(noise * z - 0.5 * noise**2)[:, None]
+                wi, wo = (rotate_about_normal(w, angle) for w in (mset.wi, mset.wo))  # the tangent frame
+                return evaluate(wi, wo) * jnp.exp(noise * z - 0.5 * noise**2)[:, None]
 
         source = f"synthetic:{name}" + (f"?noise={noise:g}&seed={seed}" if noise > 0 else "")
         out.append(Material(name=label, source=source, kind="synthetic", evaluate=evaluate, sampler=sampler,
-                            shader=shader(name), anisotropic=RECIPES[name].anisotropic))
+                            shader=shader(name), anisotropic=RECIPES[name].anisotropic,
+                            tangent_angle=RECIPES[name].tangent_angle))
     return out
 
 
