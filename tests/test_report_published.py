@@ -79,10 +79,16 @@ def test_e2_objective_fits_are_compared_with_the_e2_sets(built):
 def test_document_has_the_section_and_its_figure(built):
     out, res, _ = built
     md = (out / "index.md").read_text(encoding="utf-8")
-    assert "## Published fits after Ngan: Löw et al. 2012 and Bagher et al. 2012" in md
+    # the heading names the sets compared; a published set whose model is not in the run is named as not compared
+    assert "## Published fits after Ngan: Löw et al. 2012\n" in md
     section = md.split("## Published fits after Ngan")[1].split("\n## ")[0]
     for src in ("Löw et al. 2012 E1", "Löw et al. 2012 E2"):
         assert src in section
+    assert "Not compared, because their model is not among this report's models" in section
+    assert "Bagher et al. 2012 (sgd, 2 material(s))" in section
+    assert "Löw et al. 2012 E2 (low-microfacet, 2 material(s))" in section
+    ngan = md.split("## Published fits (Ngan et al. 2005)")[1].split("\n## ")[0]
+    assert "Ngan et al. 2005 (cook-torrance, 2 material(s))" in ngan  # Ngan's sets of models not in the run
     assert (out / "figures" / "published_after_ngan.png").is_file()
     assert "figures/published_after_ngan.png" in section
     # the conclusions count the cases from the same table

@@ -171,24 +171,30 @@ def _load_table(out_jsonl: Path, materials, models, e2_jsonl: Path | None = None
     return t
 
 
-def _published_for(directory, materials, models) -> tuple[dict, list]:
+def _published_for(directory, materials, models) -> tuple[dict, list, list]:
     """The published fits of the report's materials and models: Ngan et al. 2005's as {(material, model):
-    params}, and the later ones (Löw E1/E2, Bagher) as [(material, model, source label, metric, params, where)]."""
+    params}, the later ones (Löw E1/E2, Bagher) as [(material, model, source label, metric, params, where)], and
+    the published sets of the report's materials left out because their model is not among the report's models,
+    as [(source label, model, number of materials)] (named in the report, never silently absent)."""
     from brdffit.data.published import load_published
 
     pub = load_published(directory)
     names = {m.name for m in materials}
-    ngan, later = {}, []
+    ngan, later, left_out = {}, [], {}
     for metric, fits in pub.by_metric.items():
         for (mat, model), params in fits.items():
-            if mat not in names or model not in models:
+            if mat not in names:
+                continue
+            if model not in models:
+                left_out.setdefault((pub.labels[(mat, model, metric)], model), set()).add(mat)
                 continue
             label = pub.labels[(mat, model, metric)]
             if label == "Ngan et al. 2005":
                 ngan[(mat, model)] = params
             else:
                 later.append((mat, model, label, metric, params, pub.sources[(mat, model, metric)]))
-    return ngan, later
+    not_compared = sorted((label, model, len(mats)) for (label, model), mats in left_out.items())
+    return ngan, later, not_compared
 
 
 def _e2_models(later: list) -> list[str]:
@@ -277,7 +283,7 @@ def build_report(
     # ---- fits and the table
     materials = load_materials(specs)
     seeded = _seed_results(out_jsonl, results, materials, models, stream)
-    pub_params, later = _published_for(published, materials, models) if published else (None, [])
+    pub_params, later, not_compared = _published_for(published, materials, models) if published else (None, [], [])
     e2_models = _e2_models(later)
     t0 = time.perf_counter()
     written = run_fits(specs, models, out_jsonl, resume=True, config=config, stream=stream,
@@ -331,7 +337,7 @@ def build_report(
         table=table, specs=specs, materials=materials, summary=summ, half_mirror=hm,
         two_lobe=two_lobe_gain(table, *pair) if pair else [], two_lobe_pair=pair,
         published=pubcmp, above_published=ours_above_published(table) if pub_params else [], shown=chosen,
-        later=latercmp, later_above=later_above(table),
+        later=latercmp, later_above=later_above(table), not_compared=not_compared,
         per_material=per_mat, figures=figs, out=out, timing=timing, machine=_machine(),
         published_dir=published if pub_params is not None else None, render_size=(size, spp) if render else None)
     doc = document(content)

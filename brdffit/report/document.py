@@ -40,6 +40,9 @@ class ReportContent:
     machine: dict  # platform, cpu, cpu_count, usable_cpus, python, jax, devices
     later: list = ()  # table.later_comparison(table): the published fits after Ngan; () without them
     later_above: list = ()  # table.later_above(table)
+    # published sets of the report's materials whose model is not among the report's models:
+    # [(source label, model, number of materials)] (build._published_for)
+    not_compared: list = ()
     published_dir: object = None  # the folder of published .fit files, None without one
     render_size: tuple | None = None  # (pixels, spp or None: converged) of the sphere renders; None: not rendered
 
@@ -64,7 +67,7 @@ def document(c: ReportContent) -> Doc:
     _two_lobe_section(d, c)
     if c.with_published:
         _published_section(d, c)
-    if c.later:
+    if c.later or _later_not_compared(c):
         _later_section(d, c)
     _bad_fits_section(d, c)
     _materials_section(d, c)
@@ -182,6 +185,9 @@ def _published_section(d: Doc, c: ReportContent) -> None:
             [[r["model"], r["n"], fmt(r["median_ours"]), fmt(r["median_published"]),
               fmt(r["median_published_gb"]), fmt(r["ratio"], 3), fmt(r["ratio_gb"], 3), r["worse"],
               r["worse_gb"]] for r in c.published])
+    ngan_missing = [x for x in c.not_compared if x[0] == "Ngan et al. 2005"]
+    if ngan_missing:
+        d.p(_not_compared_text(ngan_missing))
     if c.figures.get("pub"):
         d.img(c.rel(c.figures["pub"]), "Our error vs the published params' error per material (grey: as published; "
               "blue: G, B rescaled).")
@@ -202,8 +208,29 @@ def _published_section(d: Doc, c: ReportContent) -> None:
 METRIC_NAMES = {"ngan": "Ngan error (Löw E1)", "low-e2": "Löw E2"}
 
 
+def _later_sources(c: ReportContent) -> str:
+    """The published sets after Ngan the report compares, by their labels without the metric ('Löw et al. 2012
+    and Bagher et al. 2012'), as found in the comparison."""
+    names = list(dict.fromkeys(r["source"].removesuffix(" E1").removesuffix(" E2") for r in c.later))
+    return " and ".join(names) if names else "none compared"
+
+
+def _not_compared_text(items) -> str:
+    """One sentence naming each published set (source label, model, materials) the report does not compare."""
+    return ("Not compared, because their model is not among this report's models (--model): "
+            + "; ".join(f"{label} ({model}, {n} material(s))" for label, model, n in items) + ".")
+
+
+def _later_not_compared(c: ReportContent) -> list:
+    return [x for x in c.not_compared if x[0] != "Ngan et al. 2005"]
+
+
 def _later_section(d: Doc, c: ReportContent) -> None:
-    d.h(2, "Published fits after Ngan: Löw et al. 2012 and Bagher et al. 2012")
+    if not c.later:  # every published set after Ngan left out with its model
+        d.h(2, "Published fits after Ngan")
+        d.p(_not_compared_text(_later_not_compared(c)))
+        return
+    d.h(2, f"Published fits after Ngan: {_later_sources(c)}")
     d.p("Löw et al. 2012 published per-material fits of four models, each fitted once with their E1 (the "
         "cosine-weighted L2 of Ngan et al., our Ngan error) and/or once with their E2 (the cosine-weighted log "
         "error); Bagher et al. 2012 published SGD fits without stating the error they minimised. Each published "
@@ -215,6 +242,8 @@ def _later_section(d: Doc, c: ReportContent) -> None:
             [[r["source"], r["model"], METRIC_NAMES[r["metric"]], r["n"], fmt(r["median_ours"]),
               fmt(r["median_published"]), fmt(r["ratio"], 3), r["worse"]] for r in c.later],
             ["l", "l", "l"] + ["r"] * 5)
+    if _later_not_compared(c):
+        d.p(_not_compared_text(_later_not_compared(c)))
     if c.figures.get("later"):
         d.img(c.rel(c.figures["later"]), "Our error vs the published params' error per material, per published set "
               "and metric; below the diagonal: ours lower.")

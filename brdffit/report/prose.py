@@ -108,7 +108,8 @@ def conclusions(table, summ, hm, gain, pubcmp, pair=None, latercmp=()) -> list[s
         parts = [f"{r['source'].replace(' et al.', '')} {r['model']}"
                  + ("" if r["fitted"] else f" ({'E1' if r['metric'] == 'ngan' else 'E2'})") + f" {r['ratio']:.3g}"
                  for r in latercmp]
-        out.append(f"Against the published fits after Ngan (Löw et al. 2012 E1/E2, Bagher et al. 2012), each scored "
+        sets = ", ".join(dict.fromkeys(r["source"] for r in latercmp))
+        out.append(f"Against the published fits after Ngan ({sets}), each scored "
                    f"with the metric it was fitted with and against our fit made with that metric: ours is higher on "
                    f"{worse} of {tot} (material, model, metric) cases; median ratio ours/published: "
                    + ", ".join(parts) + ".")
