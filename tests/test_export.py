@@ -327,3 +327,28 @@ def test_gltf_pbr_fit_from_the_cli_exports_exactly(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["export", str(res), "--format", "gltf", "--out", str(out)]) == 0
     assert "gold_gltf-pbr.gltf: exact" in capsys.readouterr().out
+
+
+def test_mtlx_ggx_aniso_is_exact_on_the_4d_set_and_validates(tmp_path):
+    """ggx-aniso → generalized_schlick_bsdf with roughness (αx, αy): exact on the 4-D standard set (where the
+    second roughness is seen), and a valid document."""
+    mx = pytest.importorskip("MaterialX")
+    rec = {"material": "brushed", "model": "ggx-aniso",
+           "params": {"kd": [0.05, 0.05, 0.05], "ks": [0.8, 0.7, 0.6], "alpha_x": 0.06, "alpha_y": 0.35, "f0": 0.5}}
+    (entry,) = export_results([rec], "mtlx", tmp_path / "out")
+    assert entry["exact"] and entry["max_rel_dev"] < 1e-12, entry
+    doc = mx.createDocument()
+    mx.readFromXmlFile(doc, str(tmp_path / "out" / entry["file"]))
+    np.testing.assert_allclose(list(doc.getNode("specular").getInputValue("roughness")), [0.06, 0.35], rtol=1e-6)
+    lib = mx.createDocument()
+    mx.loadLibraries(mx.getDefaultDataLibraryFolders(), mx.getDefaultDataSearchPath(), lib)
+    doc.importLibrary(lib)
+    ok, msg = doc.validate()
+    assert ok, msg
+    # the swapped roughnesses are another BRDF: the check sees the second axis
+    from brdffit.export.base import max_rel_dev
+    from brdffit.export.mtlx import express
+    from brdffit.measure_aniso import anisotropic_set
+
+    swapped = express("ggx-aniso", {**rec["params"], "alpha_x": 0.35, "alpha_y": 0.06})
+    assert max_rel_dev(swapped.evaluate, get_model("ggx-aniso"), rec["params"], anisotropic_set("coarse")) > 0.5

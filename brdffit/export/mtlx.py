@@ -13,7 +13,9 @@ G2 = 1/(1 + Λ(wi) + Λ(wo)) (its reference shaders' mx_ggx_smith_G2, which also
 
 Forms: `lambert` → oren_nayar(kd, 0) (exact); `ggx` and `microfacet` (ggx / smith-correlated / schlick) →
 add(oren_nayar(kd), generalized_schlick(color0 = ks·f0, color90 = ks, exponent 5, roughness α)) — exact (our
-ks·Schlick(f0) has F0 = ks·f0 and F90 = ks, which generalized Schlick expresses); `mitsuba-roughconductor`
+ks·Schlick(f0) has F0 = ks·f0 and F90 = ks, which generalized Schlick expresses); `ggx-aniso` → the same with
+roughness (αx, αy) — exact: pbrlib's GGX is anisotropic in the node's tangent frame (roughness.x along the
+`tangent` input, by default the geometry's tangent), with Λ at the projected roughness; `mitsuba-roughconductor`
 → multiply(conductor_bsdf(η, k, α), specular_reflectance): approximate (MaterialX's G2 is height-correlated,
 Mitsuba's separable). The reference GLSL/OSL shaders add a multiple-scattering energy compensation to the
 microfacet nodes; the deviation reported is against the specification's single-scattering definition.
@@ -32,12 +34,20 @@ from brdffit.terms import ndf as nd
 from brdffit.terms import shadowing as sh
 
 EXTENSION = "mtlx"
-MODELS = ("lambert", "ggx", "microfacet", "mitsuba-roughconductor")
+MODELS = ("lambert", "ggx", "microfacet", "ggx-aniso", "mitsuba-roughconductor")
 ALPHA_MAX = 1.0  # MaterialX's reference shaders clamp α into [ε, 1]
 
 
 def _correlated(alpha, wi, wo):
+    """(mask, D G2 / (4 cos θi cos θo), h·wi) of pbrlib's GGX at `alpha` (a number) or (αx, αy) — the
+    anisotropic D and the Smith Λ at the projected roughness (Heitz 2014, Eqs. 80, 85–86), α clamped to ≤ 1."""
     m, ci, co, h, hwi = shading_frame(wi, wo)
+    if isinstance(alpha, tuple):
+        from brdffit.terms import ndf_aniso as na
+
+        ax, ay = (jnp.clip(a, 1e-6, ALPHA_MAX) for a in alpha)
+        g = sh.g2_height_correlated(na.lambda_ggx_aniso(wi, ax, ay), na.lambda_ggx_aniso(wo, ax, ay))
+        return m, jnp.where(m, na.d_ggx_aniso(h, ax, ay) * g / (4.0 * ci * co), 0.0), hwi
     a = jnp.clip(alpha, 1e-6, ALPHA_MAX)
     g = sh.g2_height_correlated(nd.lambda_ggx(ci, a), nd.lambda_ggx(co, a))
     return m, jnp.where(m, nd.d_ggx(h[..., 2], a) * g / (4.0 * ci * co), 0.0), hwi
@@ -76,8 +86,13 @@ def express(model_name: str, params: dict) -> Exported:
     p = {k: np.asarray(v, np.float64) for k, v in params.items()}
     if model_name == "lambert":
         return Exported({"nodes": [_diffuse_node(p["kd"])], "out": "diffuse"}, diffuse_eval(p["kd"]))
-    if model_name in ("ggx", "microfacet"):
-        alpha = float(np.mean(p["alpha"]))
+    if model_name in ("ggx", "microfacet", "ggx-aniso"):
+        if model_name == "ggx-aniso":
+            alpha = (float(np.mean(p["alpha_x"])), float(np.mean(p["alpha_y"])))
+            rough, top = list(alpha), max(alpha)
+        else:
+            alpha = float(np.mean(p["alpha"]))
+            rough, top = [alpha, alpha], alpha
         ks = np.broadcast_to(p["ks"], (3,))
         c0, c90 = ks * p["f0"], ks
         spec = _node(
@@ -88,11 +103,11 @@ def express(model_name: str, params: dict) -> Exported:
                 "color82": ("color3", [1.0, 1.0, 1.0]),
                 "color90": ("color3", rgb(c90)),
                 "exponent": ("float", 5.0),
-                "roughness": ("vector2", [alpha, alpha]),
+                "roughness": ("vector2", rough),
             },
         )
         spec_eval = schlick_bsdf_eval(c0, c90, 5.0, alpha)
-        notes = () if alpha <= ALPHA_MAX else (f"alpha {alpha:.4g} > 1 is clamped to 1 by MaterialX shaders",)
+        notes = () if top <= ALPHA_MAX else (f"alpha {top:.4g} > 1 is clamped to 1 by MaterialX shaders",)
         if model_name == "microfacet":
             return Exported({"nodes": [spec], "out": "specular"}, spec_eval, notes)
         kd = p["kd"]
