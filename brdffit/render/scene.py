@@ -142,6 +142,14 @@ class Surface:
         isotropic)."""
         return (self.lobe_alpha, self.lobe_alpha if self.lobe_alpha_y is None else self.lobe_alpha_y)
 
+    def sampling_input(self, pair: bool):
+        """The tracer's input for the GGX proposal: α (float32), or (αx, αy) with `pair` (the anisotropic VNDF
+        of a tangent-frame scene), clipped to [0.02, 1]; 1 for a delta surface (unused)."""
+        if self.is_delta:
+            return np.ones(2, np.float32) if pair else F32(1.0)
+        a = self.lobe_alphas if pair else self.lobe_alpha
+        return np.clip(np.asarray(a, np.float32), 0.02, 1.0)
+
     def brdf(self, wi, wo):
         """f (..., 3) at the surface's params for local directions (arrays)."""
         return self.shader(self.params, wi, wo)

@@ -90,16 +90,9 @@ class Renderer:
         env = scene.environment
         self._env = None if env is None or env.is_black else env
         self._env_light = self._env is not None and self._env.samples_light
-        # the runtime inputs of the compiled pass: per surface (params, sampling α), delta surfaces ((), 1); and
-        # the environment map's tables (`Environment.tables`)
-        # (with the tangent frame the sampling α is the pair (αx, αy) of the anisotropic VNDF, `Surface.lobe_alphas`)
-        def lobe(m):
-            if self._tangent_frame:
-                return np.clip(np.asarray(m.lobe_alphas, np.float32), 0.02, 1.0)
-            return F32(np.clip(m.lobe_alpha, 0.02, 1.0))
-
-        unit = np.ones(2, np.float32) if self._tangent_frame else F32(1.0)
-        surf_dyn = tuple((m.params, lobe(m)) if not m.is_delta else ((), unit) for m in surfaces)
+        # the runtime inputs of the compiled pass: per surface (params, sampling α: `Surface.sampling_input`),
+        # delta surfaces ((), 1); and the environment map's tables (`Environment.tables`)
+        surf_dyn = tuple((() if m.is_delta else m.params, m.sampling_input(self._tangent_frame)) for m in surfaces)
         self.dyn = (surf_dyn, as_jax_tables(env))
         self.structure = (
             tuple(m.structure() for m in surfaces), freeze(scene.geometry), freeze(tuple(scene.lights)),
@@ -146,12 +139,8 @@ class Renderer:
         env = self._env
         if env is not None:
             u = barrier(_numbers(rnd))
-            if self._tangent_frame:  # anisotropic VNDF sampling at (αx, αy)
-                axy = self._select(hit.surface, {i: sdyn[i][1] for i in self._brdf_ids}, jnp.ones(2, F32))
-                alpha, alpha_y = axy[0], axy[1]
-            else:
-                alpha = self._select(hit.surface, {i: sdyn[i][1] for i in self._brdf_ids}, F32(1.0))
-                alpha_y = None
+            a = self._select(hit.surface, {i: sdyn[i][1] for i in self._brdf_ids}, jnp.ones_like(sdyn[0][1]))
+            alpha, alpha_y = (a[0], a[1]) if self._tangent_frame else (a, None)  # anisotropic VNDF: (αx, αy)
             wl = [smp.sample_cosine(u[0], u[1]), smp.sample_ggx_vndf(wo_l, alpha, u[2], u[3], alpha_y)]
             ww = [vec.to_world(w, fr) for w in wl]
             if self._env_light:
