@@ -50,8 +50,16 @@ def fit_settings(config: FitConfig) -> dict:
 
 def _comparable(settings: dict) -> dict:
     """Settings less the version: records of two versions with one config may be mixed (the version differing
-    is reported, not refused)."""
-    return {k: v for k, v in settings.items() if k != "brdffit"}
+    is reported, not refused). A FitConfig field that a record lacks was added after it was written, with a
+    default that keeps the earlier behaviour (the rule for new fields), so it compares as that default: a file
+    written before the 4-D sets existed resumes. The fields of the other kind of set than the config's are
+    left out (an isotropic fit does not depend on the 4-D resolutions, nor a 4-D fit on the strides)."""
+    out = {k: v for k, v in settings.items() if k != "brdffit"}
+    if isinstance(out.get("config"), dict):
+        cfg = {**fit_settings(FitConfig())["config"], **out["config"]}
+        unused = ("coarse_stride", "full_stride") if cfg["anisotropic"] else ("coarse_resolution", "full_resolution")
+        out["config"] = {k: v for k, v in cfg.items() if k not in unused}
+    return out
 
 
 def _describe(settings: dict) -> str:
@@ -61,7 +69,7 @@ def _describe(settings: dict) -> str:
 
 
 def _differences(a: dict, b: dict) -> str:
-    ca, cb = a.get("config", {}), b.get("config", {})
+    ca, cb = _comparable(a).get("config", {}), _comparable(b).get("config", {})
     keys = [k for k in dict.fromkeys([*ca, *cb]) if ca.get(k) != cb.get(k)]
     if not keys:
         return _describe(a)

@@ -88,6 +88,22 @@ def test_resume_refuses_records_made_with_other_settings(tmp_path, capsys):
     assert [r["material"] for r in read_results(out)] == ["gold", "chalk"]
 
 
+def test_records_written_before_a_config_field_existed_resume(tmp_path, capsys):
+    """A record whose settings lack a FitConfig field added later (here the 4-D set fields) compares as that
+    field's default, so a file written by an earlier brdffit resumes; a real difference is still refused."""
+    out = tmp_path / "r.jsonl"
+    assert _fit(capsys, "synthetic:gold", *QUICK, "--out", str(out))[0] == 0
+    (rec,) = read_results(out)
+    for k in ("anisotropic", "coarse_resolution", "full_resolution"):
+        del rec["settings"]["config"][k]
+    out.write_text(json.dumps(rec) + "\n")
+    rc, _, err = _fit(capsys, "synthetic:gold", "synthetic:chalk", *QUICK, "--out", str(out), "--resume")
+    assert rc == 0 and "resuming: 1 fits" in err
+    rc, _, err = _fit(capsys, "synthetic:gold", "--model", "lambert", "--out", str(out), "--resume")  # not --quick
+    line = _error_line(err)
+    assert rc == EXIT_USER and "full_stride" in line and "anisotropic" not in line
+
+
 def test_damaged_line_is_named_and_can_be_skipped_on_request(tmp_path, capsys):
     out = tmp_path / "r.jsonl"
     assert _fit(capsys, "synthetic:gold", "synthetic:chalk", *QUICK, "--out", str(out))[0] == 0
