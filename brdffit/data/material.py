@@ -2,15 +2,19 @@
 
 The loaders are `brdffit.data.merl.merl_material` (MERL `.binary`), `brdffit.data.nbrdf.nbrdf_material`
 (NBRDF `.h5`) and `brdffit.data.synthetic.load` (the synthetic bank); `brdffit.data.sources.load_materials`
-picks the loader for a DATA spec. This module imports nothing from the package, so every loader can use it.
+picks the loader for a DATA spec. This module imports only `brdffit.geometry` from the package, so every loader
+can use it.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import jax.numpy as jnp
+
+from brdffit.geometry import rotate_z
 
 
 @dataclass(frozen=True)
@@ -44,20 +48,29 @@ class Material:
 
     def sample(self, mset):
         """Values (N, 3) on a measurement set (`brdffit.measure.MeasurementSet`; NaN in invalid bins), in the
-        material's tangent frame (`tangent_angle`)."""
+        material's tangent frame (`tangent_angle`): the set's directions are rotated into the data's frame
+        before the sampler or `evaluate` sees them (its bin indices stay)."""
+        if self.tangent_angle != 0.0:
+            mset = mset._replace(wi=rotate_z(mset.wi, self.tangent_angle), wo=rotate_z(mset.wo, self.tangent_angle))
         if self.sampler is not None:
             return jnp.asarray(self.sampler(mset))
-        return jnp.asarray(self.in_tangent_frame(mset.wi, mset.wo))
+        return jnp.asarray(self.evaluate(mset.wi, mset.wo))
 
     def in_tangent_frame(self, wi, wo):
         """f at directions given in the material's tangent frame: evaluate(R wi, R wo), R the rotation by
         `tangent_angle` about the normal."""
         if self.tangent_angle == 0.0:
             return self.evaluate(wi, wo)
-        return self.evaluate(rotate_about_normal(wi, self.tangent_angle), rotate_about_normal(wo, self.tangent_angle))
+        return self.evaluate(rotate_z(wi, self.tangent_angle), rotate_z(wo, self.tangent_angle))
 
 
-def rotate_about_normal(w, angle):
-    """w (..., 3) rotated by `angle` (rad) about the normal z."""
-    c, s = jnp.cos(angle), jnp.sin(angle)
-    return jnp.stack([c * w[..., 0] - s * w[..., 1], s * w[..., 0] + c * w[..., 1], w[..., 2]], axis=-1)
+@functools.cache
+def rotated_shader(fn: Callable) -> Callable:
+    """shader((params, angle), wi, wo) = fn(params, R wi, R wo), R the rotation by `angle` about the normal: a
+    shader seen in a frame turned by −angle (one function per `fn`, so render passes built on it stay shared)."""
+
+    def shader(params, wi, wo):
+        inner, angle = params
+        return fn(inner, rotate_z(wi, angle), rotate_z(wo, angle))
+
+    return shader

@@ -28,7 +28,7 @@ from urllib.parse import parse_qsl
 import jax
 import jax.numpy as jnp
 
-from brdffit.data.material import Material, rotate_about_normal
+from brdffit.data.material import Material, rotated_shader
 from brdffit.errors import DataError
 from brdffit.merl_grid import N_BINS  # noise is drawn per MERL bin
 
@@ -259,36 +259,29 @@ def _components(recipe: Recipe):
 
 
 @functools.cache
-def _sum_shader(model_names: tuple, rotated: bool = False) -> Callable:
+def _sum_shader(model_names: tuple) -> Callable:
     """shader(params, wi, wo) = Σ_j model_j.eval(params[j], wi, wo): one function per list of component models,
-    shared by every recipe built from them. With `rotated`, params is (components, tangent_angle) and the
-    components see the directions in the tangent's frame (rotated by −tangent_angle about z)."""
+    shared by every recipe built from them."""
     from brdffit.models import get_model
 
     models = [get_model(n) for n in model_names]
 
-    def summed(params, wi, wo):
-        return sum(m.eval(p, wi, wo) for m, p in zip(models, params, strict=True))
-
-    if not rotated:
-        return summed
-
     def shader(params, wi, wo):
-        comps, angle = params
-        return summed(comps, rotate_about_normal(wi, -angle), rotate_about_normal(wo, -angle))
+        return sum(m.eval(p, wi, wo) for m, p in zip(models, params, strict=True))
 
     return shader
 
 
 @functools.cache
 def shader(name: str) -> tuple:
-    """(fn, params) of the noise-free target `name`: fn(params, wi, wo) sums its components (`Material.shader`)."""
+    """(fn, params) of the noise-free target `name`: fn(params, wi, wo) sums its components (`Material.shader`);
+    with a `tangent_angle` the components see the directions turned into the tangent's frame (by −angle)."""
     recipe = RECIPES[name]
     comps = _components(recipe)
-    params = tuple(p for _, p in comps)
-    rotated = recipe.tangent_angle != 0.0
-    fn = _sum_shader(tuple(model.name for model, _ in comps), rotated)
-    return fn, ((params, jnp.asarray(recipe.tangent_angle, jnp.float64)) if rotated else params)
+    fn, params = _sum_shader(tuple(model.name for model, _ in comps)), tuple(p for _, p in comps)
+    if recipe.tangent_angle == 0.0:
+        return fn, params
+    return rotated_shader(fn), (params, jnp.asarray(-recipe.tangent_angle, jnp.float64))
 
 
 @functools.cache
@@ -355,12 +348,9 @@ def load(spec_name: str):
         if noise > 0:
             label = f"{name}~noise{noise:g}-seed{seed}"
 
-            angle = RECIPES[name].tangent_angle
-
-            def sampler(mset, evaluate=evaluate, name=name, angle=angle):
+            def sampler(mset, evaluate=evaluate, name=name):
                 z = _noise_table(name, seed)[mset.index]
-                wi, wo = (rotate_about_normal(w, angle) for w in (mset.wi, mset.wo))  # the tangent frame
-                return evaluate(wi, wo) * jnp.exp(noise * z - 0.5 * noise**2)[:, None]
+                return evaluate(mset.wi, mset.wo) * jnp.exp(noise * z - 0.5 * noise**2)[:, None]
 
         source = f"synthetic:{name}" + (f"?noise={noise:g}&seed={seed}" if noise > 0 else "")
         out.append(Material(name=label, source=source, kind="synthetic", evaluate=evaluate, sampler=sampler,

@@ -106,15 +106,10 @@ def export_results(records: list[dict], fmt: str, out, materials=(), models=(), 
     mod = format_module(fmt)
     chosen = select(records, tuple(materials), tuple(models), source)
     exported = [(rec, express(fmt, rec)) for rec in chosen]  # everything checked before anything is written
-    msets = {}  # the standard set of each kind: isotropic, and the 4-D one for anisotropic models
-
-    def set_for(model):
+    def set_for(model):  # the standard set of the model's kind (both builders are cached)
         if mset is not None:
             return mset
-        kind = bool(model.anisotropic)
-        if kind not in msets:
-            msets[kind] = anisotropic_set("standard") if kind else measurement_set()
-        return msets[kind]
+        return anisotropic_set("standard") if model.anisotropic else measurement_set()
 
     out = Path(out)
     if out.exists() and not out.is_dir():

@@ -29,6 +29,7 @@ from brdffit.export.base import CannotExpress, Exported, rgb
 from brdffit.models.microfacet import shading_frame
 from brdffit.terms import fresnel as fr
 from brdffit.terms import ndf as nd
+from brdffit.terms import ndf_aniso as na
 
 EXTENSION = "xml"
 MITSUBA_VERSION = "3.0.0"
@@ -45,44 +46,33 @@ def beckmann_g1_walter(cos_t, alpha):
     return jnp.where(a >= 1.6, 1.0, (3.535 * a + 2.181 * a * a) / (1.0 + 2.276 * a + 2.577 * a * a))
 
 
-def _projected_alpha(w, au, av):
-    """α(ω) = √((ωx² αu² + ωy² αv²)/(1 − ωz²)) (Heitz 2014, Eq. 80), αu where ω is the normal."""
-    s2 = jnp.maximum(1.0 - w[..., 2] ** 2, 1e-300)
-    return jnp.where(s2 > 1e-300, jnp.sqrt((w[..., 0] ** 2 * au**2 + w[..., 1] ** 2 * av**2) / s2), au)
-
-
 def roughconductor_eval(distribution, alpha, eta, k, specular_reflectance):
     """Mitsuba 3 `roughconductor` eval / cos θo: R ⊙ D(h) G1(wi) G1(wo) F_conductor(wi·h; η, k)/(4 cos θi cos θo)
     (Mitsuba's MicrofacetDistribution: GGX exact Smith G1, Beckmann G1 by Walter's rational fit). `alpha` a
     number, or (alpha_u, alpha_v) for the anisotropic form (D of Heitz 2014 Eqs. 83, 85; G1 at α(ω))."""
     eta, k, r = (jnp.asarray(rgb(x)) for x in (eta, k, specular_reflectance))
-    if isinstance(alpha, tuple):
-        from brdffit.terms import ndf_aniso as na
+    aniso = isinstance(alpha, tuple)
+    au, av = alpha if aniso else (alpha, alpha)
 
-        au, av = alpha
-
-        def f_aniso(wi, wo):
-            m, ci, co, h, hwi = shading_frame(wi, wo)
+    def d_and_g(wi, wo, h, ci, co):
+        if not aniso:
             if distribution == "ggx":
-                d = na.d_ggx_aniso(h, au, av)
-                g = 1.0 / ((1.0 + na.lambda_ggx_aniso(wi, au, av)) * (1.0 + na.lambda_ggx_aniso(wo, au, av)))
-            else:
-                d = na.d_beckmann_aniso(h, au, av)
-                g = beckmann_g1_walter(ci, _projected_alpha(wi, au, av)) * beckmann_g1_walter(
-                    co, _projected_alpha(wo, au, av))
-            v = (d * g / (4.0 * ci * co))[..., None] * fr.conductor(hwi[..., None], eta, k) * r
-            return jnp.where(m[..., None], v, 0.0)
+                g = 1.0 / ((1.0 + nd.lambda_ggx(ci, alpha)) * (1.0 + nd.lambda_ggx(co, alpha)))
+                return nd.d_ggx(h[..., 2], alpha), g
+            return nd.d_beckmann(h[..., 2], alpha), beckmann_g1_walter(ci, alpha) * beckmann_g1_walter(co, alpha)
+        if distribution == "ggx":
+            g = 1.0 / ((1.0 + na.lambda_ggx_aniso(wi, au, av)) * (1.0 + na.lambda_ggx_aniso(wo, au, av)))
+            return na.d_ggx_aniso(h, au, av), g
 
-        return f_aniso
+        def g1(w, c):  # Walter's rational G1 at the projected roughness α(ω) = √(projected_a2s2 / sin²θ)
+            s2 = jnp.maximum(1.0 - c * c, 1e-300)
+            return beckmann_g1_walter(c, jnp.where(s2 > 1e-300, jnp.sqrt(na.projected_a2s2(w, au, av) / s2), au))
+
+        return na.d_beckmann_aniso(h, au, av), g1(wi, ci) * g1(wo, co)
 
     def f(wi, wo):
         m, ci, co, h, hwi = shading_frame(wi, wo)
-        if distribution == "ggx":
-            d = nd.d_ggx(h[..., 2], alpha)
-            g = 1.0 / ((1.0 + nd.lambda_ggx(ci, alpha)) * (1.0 + nd.lambda_ggx(co, alpha)))
-        else:
-            d = nd.d_beckmann(h[..., 2], alpha)
-            g = beckmann_g1_walter(ci, alpha) * beckmann_g1_walter(co, alpha)
+        d, g = d_and_g(wi, wo, h, ci, co)
         v = (d * g / (4.0 * ci * co))[..., None] * fr.conductor(hwi[..., None], eta, k) * r
         return jnp.where(m[..., None], v, 0.0)
 

@@ -316,25 +316,14 @@ def from_measured(material, name: str | None = None) -> Surface:
     if getattr(material, "shader", None) is not None:
         fn, params = material.shader
         if angle != 0.0:  # shaded in the material's tangent frame (`Material.in_tangent_frame`)
-            fn, params = _in_tangent_frame(fn), (params, np.float32(angle))
+            from brdffit.data.material import rotated_shader
+
+            fn, params = rotated_shader(fn), (params, np.float32(angle))
         return from_shader(fn, params, name=name or material.name,
                            anisotropic=getattr(material, "anisotropic", False))
     if angle != 0.0:
         return from_function(material.in_tangent_frame, name=name or material.name)
     return from_function(material.evaluate, name=name or material.name)
-
-
-@functools.cache
-def _in_tangent_frame(fn: Callable) -> Callable:
-    """shader((params, angle), wi, wo) = fn(params, R wi, R wo), R the rotation by angle about the normal: a
-    measured shader seen in its material's tangent frame; one function per shader (passes stay shared)."""
-    from brdffit.data.material import rotate_about_normal
-
-    def shader(params, wi, wo):
-        inner, angle = params
-        return fn(inner, rotate_about_normal(wi, angle), rotate_about_normal(wo, angle))
-
-    return shader
 
 
 def estimate_lobe_alpha(brdf: Callable, axis: int = 0) -> float:
