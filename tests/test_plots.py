@@ -264,6 +264,15 @@ def test_command_lobe_and_slice_from_results(tmp_path, toy_merl):
     out = tmp_path / "slice.png"
     args = ["slice", str(toy_merl), "--model", TOY.name, "--results", str(res), "--out", str(out)]
     assert plot_command.run(_parse(args)) == 0 and out.exists()
+    out2 = tmp_path / "planes.png"
+    args = ["lobe", str(toy_merl), "--results", str(res), "--plane", "0,90", "--out", str(out2)]
+    assert plot_command.run(_parse(args)) == 0 and out2.exists()
+    out3 = tmp_path / "phi.png"
+    args = ["slice", str(toy_merl), "--model", TOY.name, "--results", str(res), "--phi-h", "--theta-d", "20",
+            "--out", str(out3)]
+    assert plot_command.run(_parse(args)) == 0 and out3.exists()
+    with pytest.raises(BrdffitError, match="--theta-d"):
+        plot_command.run(_parse(args[:-3] + ["95", "--out", str(out3)]))
     with pytest.raises(BrdffitError, match="no such results file"):
         plot_command.run(_parse(["slice", str(toy_merl), "--model", TOY.name, "--results", "nope.jsonl",
                                  "--out", str(out)]))  # fmt: skip
@@ -322,3 +331,60 @@ print(json.dumps({"backend": matplotlib.get_backend(), "pyplot": "matplotlib.pyp
     out = json.loads(res.stdout.strip().splitlines()[-1])
     assert out == {"backend": "svg", "pyplot": False, "rc_same": True}
     assert mpimg.imread(png).shape[2] in (3, 4)
+
+
+def test_plot_phi_slice_is_flat_for_isotropic_data_and_not_for_a_brushed_target(tmp_path):
+    """θh × φh slice: the images are the material (in its tangent frame) and the model at the grid's
+    directions; an isotropic material's rows (φh) are identical, a brushed one's are not, and its highlight is
+    wider across the tangent (φh = 90°) than along it."""
+    from brdffit.data.sources import load_materials
+
+    mat = _toy_material()
+    fig = plots.plot_phi_slice(mat, (TOY, FIT_A), n=36)
+    data = np.ma.filled(_by_gid(fig, "data").get_array(), np.nan)
+    model = np.ma.filled(_by_gid(fig, "model").get_array(), np.nan)
+    th, ph, wi, wo, ok = plots.phi_slice_directions(36)
+    assert ok.all()  # θd = 10°: every direction is above the horizon
+    np.testing.assert_allclose(data, np.asarray(mat.evaluate(jnp.asarray(wi), jnp.asarray(wo))) @ plots.LUMINANCE,
+                               rtol=1e-12)
+    np.testing.assert_allclose(model, np.asarray(TOY.eval(TOY.params_from(FIT_A), jnp.asarray(wi),
+                                                          jnp.asarray(wo))) @ plots.LUMINANCE, rtol=1e-12)
+    np.testing.assert_allclose(data, np.broadcast_to(data[:1], data.shape), rtol=1e-9)  # isotropic: flat in φh
+    _all_labelled(fig)
+    _saved(fig, tmp_path, "phi_slice.png")
+
+    brushed = load_materials("synthetic:brushed-steel-rotated")[0]
+    img, _, _ = plots.phi_slice_images(brushed, (TOY, FIT_A), n=36)
+    # in the tangent frame (the target's brushing at 30° to the data's x): the highlight's half-width along θh
+    # is smallest at φh = 0 (along the tangent) and largest at 90°
+    width = [(img[i] > 0.5 * img[i].max()).sum() for i in range(36)]
+    assert width[0] < width[18] and width[35] < width[18]
+    assert np.ptp(img[:, 10]) > 0.5 * img[:, 10].max()
+
+
+def test_plot_lobe_in_two_planes(tmp_path):
+    """`planes`: one column per (plane azimuth, θi); the plane φ = 90° is the xz plane rotated about the normal."""
+    from brdffit.data.sources import load_materials
+
+    mat = load_materials("synthetic:brushed-aluminium")[0]
+    fig = plots.plot_lobe(mat, [(TOY, TRUE)], theta_i=(30, 60), planes=(0, 90), log=True)
+    assert len([a for a in fig.axes if a.name == "polar"]) == 4
+    for ph in (0, 90):
+        ax = [a for a in fig.axes if a.get_title() == f"θi = 30°, plane φ = {ph}°"][0]
+        xy = {ln.get_gid(): ln for ln in ax.lines if ln.get_gid()}["cart:data: brushed-aluminium"].get_xydata()
+        wi, wo = plots.incidence_plane(30.0, xy[:, 0], ph)
+        c, s = np.cos(np.radians(ph)), np.sin(np.radians(ph))
+        np.testing.assert_allclose(wo[:, :2], np.sin(np.radians(xy[:, 0]))[:, None] * [c, s], atol=1e-15)
+        np.testing.assert_allclose(xy[:, 1], np.asarray(mat.evaluate(jnp.asarray(wi), jnp.asarray(wo)))
+                                   @ plots.LUMINANCE, rtol=1e-12)
+        lo, hi = ax.get_ylim()
+        assert hi <= 3.0 * np.nanmax(xy[:, 1]) * 1.0001  # the log axis is not stretched by curves at 0
+    # the brushed highlight (αx 0.05 along x, αy 0.3 across): narrow in the plane along the tangent
+    peaks = {}
+    for ph in (0, 90):
+        ax = [a for a in fig.axes if a.get_title() == f"θi = 30°, plane φ = {ph}°"][0]
+        y = [ln for ln in ax.lines if ln.get_gid() == "cart:data: brushed-aluminium"][0].get_ydata()
+        peaks[ph] = (y > 0.5 * y.max()).sum()
+    assert peaks[0] * 3 < peaks[90]
+    _all_labelled(fig)
+    _saved(fig, tmp_path, "lobe2.png")

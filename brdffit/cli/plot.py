@@ -3,8 +3,8 @@
     brdffit plot fresnel [--materials NAME ...] --out FILE.png
     brdffit plot ndf [--roughness A ...] --out FILE.png
     brdffit plot lobe DATA [--model NAME ...] [--results results.jsonl] [--theta-i 30,60] [--log] [--cosine]
-                     --out FILE.png
-    brdffit plot slice DATA --model NAME [--results results.jsonl] --out FILE.png
+                     [--plane 0,90] --out FILE.png
+    brdffit plot slice DATA --model NAME [--results results.jsonl] [--phi-h [--theta-d 10]] --out FILE.png
 
 For `lobe` and `slice` a model's params come from the last matching (material, model) line of --results;
 a model with no such line is fitted on the spot with `brdffit.fit.fit_material` (default FitConfig), and
@@ -71,7 +71,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     for kind, text in (
         ("lobe", "data vs fitted models in the plane of incidence (polar and cartesian)"),
-        ("slice", "θh × θd image at φd = 90°: data | model | difference"),
+        ("slice", "θh × θd image at φd = 90° (or θh × φh with --phi-h): data | model | difference"),
     ):
         p = sub.add_parser(kind, help=text)
         p.add_argument("data", metavar="DATA", help="a MERL .binary, an NBRDF .h5 or synthetic:NAME")
@@ -101,6 +101,23 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             )
             p.add_argument("--log", action="store_true", help="logarithmic value axis")
             p.add_argument("--cosine", action="store_true", help="plot f·cos θi instead of f")
+            p.add_argument(
+                "--plane",
+                nargs="+",
+                default=["0"],
+                metavar="DEG",
+                help="azimuths of the planes of incidence (0: the xz plane, along an anisotropic material's "
+                "tangent; 90: across it), space or comma separated; one column per plane and θi",
+            )
+        else:
+            p.add_argument(
+                "--phi-h",
+                action="store_true",
+                help="a θh × φh image at fixed θd (--theta-d) and φd = 90° instead: how an anisotropic "
+                "material's highlight changes with the half vector's azimuth (constant for an isotropic one)",
+            )
+            p.add_argument("--theta-d", type=float, default=10.0, metavar="DEG",
+                           help="θd of the --phi-h image (default 10)")
         common(p)
 
 
@@ -190,11 +207,17 @@ def run(args) -> int:
         fits = resolve_fits(material, models, _records(args.results))
         if kind == "lobe":
             theta = _floats(args.theta_i, "--theta-i")
-            fig = plots.plot_lobe(material, fits, theta_i=theta, log=args.log, cosine=args.cosine)
+            planes = _floats(args.plane, "--plane")
+            fig = plots.plot_lobe(material, fits, theta_i=theta, log=args.log, cosine=args.cosine, planes=planes)
         else:
             if len(fits) != 1:
                 raise BrdffitError(f"plot slice shows one model; got {len(fits)} ({', '.join(models)})")
-            fig = plots.plot_slice(material, fits[0])
+            if args.phi_h:
+                if not 0.0 <= args.theta_d < 90.0:
+                    raise BrdffitError(f"--theta-d must be in [0, 90) degrees, got {args.theta_d:g}")
+                fig = plots.plot_phi_slice(material, fits[0], theta_d_deg=args.theta_d)
+            else:
+                fig = plots.plot_slice(material, fits[0])
     fig.set_dpi(max(int(args.dpi), 120))
     out.parent.mkdir(parents=True, exist_ok=True)
     plots.save(fig, out)

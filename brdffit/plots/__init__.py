@@ -1,4 +1,4 @@
-"""Figures: Fresnel curves of real materials, NDF / shadowing curves, BRDF lobes, θh × θd slices.
+"""Figures: Fresnel curves of real materials, NDF / shadowing curves, BRDF lobes, θh × θd and θh × φh slices.
 
 Every function returns a `matplotlib.figure.Figure` built with the object API (no pyplot state, no backend
 chosen: it renders headless and leaves a notebook's backend alone); save it with ``fig.savefig(path,
@@ -13,4 +13,11 @@ from brdffit.plots._style import CHANNELS, DPI, LUMINANCE, STYLE, luminance, new
 from brdffit.plots.fresnel import FRESNEL_MATERIALS, fresnel_curves, fresnel_strip, plot_fresnel  # noqa: F401
 from brdffit.plots.lobe import incidence_plane, lobe_values, plot_lobe  # noqa: F401
 from brdffit.plots.ndf import matched_ndfs, phong_exponent, plot_ndf  # noqa: F401
-from brdffit.plots.slices import plot_slice, slice_directions, slice_images  # noqa: F401
+from brdffit.plots.slices import (  # noqa: F401
+    phi_slice_directions,
+    phi_slice_images,
+    plot_phi_slice,
+    plot_slice,
+    slice_directions,
+    slice_images,
+)

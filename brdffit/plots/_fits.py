@@ -59,5 +59,13 @@ def eval_fit(model, params, wi, wo):
     return np.asarray(_compiled_eval(model)(params, jnp.asarray(wi), jnp.asarray(wo)), dtype=np.float64)
 
 
+def material_values(material, wi, wo):
+    """The data's f (..., 3) at directions in the material's tangent frame (`Material.in_tangent_frame`: x along
+    the tangent of a rotated anisotropic target, the frame the fitted models are written in), else its
+    `evaluate`; float64 NumPy."""
+    fn = getattr(material, "in_tangent_frame", None) or material.evaluate
+    return np.asarray(fn(jnp.asarray(wi), jnp.asarray(wo)), dtype=np.float64)
+
+
 def material_name(material) -> str:
     return getattr(material, "name", str(material))

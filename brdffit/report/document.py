@@ -14,7 +14,14 @@ from brdffit.report import prose
 from brdffit.report.classes import CLASSES, FIGURE_CLASSES
 from brdffit.report.markup import Doc
 from brdffit.report.numbers import as_float, fmt, pct
-from brdffit.report.table import Table, class_medians, half_mirror_pairs, rank_key, two_lobe_models
+from brdffit.report.table import (
+    ANISOTROPIC_SET,
+    Table,
+    class_medians,
+    half_mirror_pairs,
+    rank_key,
+    two_lobe_models,
+)
 
 
 @dataclass(frozen=True)
@@ -43,6 +50,8 @@ class ReportContent:
     # published sets of the report's materials whose model is not among the report's models:
     # [(source label, model, number of materials)] (build._published_for)
     not_compared: list = ()
+    anisotropic: list = ()  # table.anisotropic_gain(table): best anisotropic vs isotropic per anisotropic target
+    siblings: list = ()  # table.sibling_ratios(table): anisotropic models vs their isotropic siblings
     published_dir: object = None  # the folder of published .fit files, None without one
     render_size: tuple | None = None  # (pixels, spp or None: converged) of the sphere renders; None: not rendered
 
@@ -60,9 +69,12 @@ def document(c: ReportContent) -> Doc:
     d = Doc()
     _header(d, c)
     d.h(2, "Conclusions")
-    d.ul(prose.conclusions(c.table, c.summary, c.half_mirror, c.two_lobe, c.published, c.two_lobe_pair, c.later))
+    d.ul(prose.conclusions(c.table, c.summary, c.half_mirror, c.two_lobe, c.published, c.two_lobe_pair, c.later)
+         + prose.anisotropic_conclusions(c.anisotropic, c.siblings))
     _data_section(d, c)
     _summary_section(d, c)
+    if c.anisotropic or c.siblings:
+        _anisotropic_section(d, c)
     _half_mirror_section(d, c)
     _two_lobe_section(d, c)
     if c.with_published:
@@ -92,6 +104,9 @@ def _data_section(d: Doc, c: ReportContent) -> None:
     d.p("**Metric** (docs/metric.md), the Ngan et al. 2005 error on the standard measurement set:")
     d.code(prose.METRIC_TEXT)
     d.p(prose.recomputation_text(table))
+    sets = prose.scoring_sets_text(table)
+    if sets:
+        d.p(sets)
     cfg = timing["config"]
     d.ul([
         f"machine: {mach['platform']}; CPU {mach['cpu']}, {mach['cpu_count']} logical CPUs "
@@ -135,6 +150,24 @@ def _summary_section(d: Doc, c: ReportContent) -> None:
             [[cls, k] + [fmt(med[m], 3) for m in table.models] + [min(med, key=lambda m: med[m]
                                                                      if np.isfinite(med[m]) else np.inf)]
              for cls, k, med in cm], ["l", "r"] + ["r"] * len(table.models) + ["l"])
+
+
+def _anisotropic_section(d: Doc, c: ReportContent) -> None:
+    d.h(2, "Anisotropic models and targets")
+    if c.anisotropic:
+        d.p("Per anisotropic target (scored on the 4-D standard set, like every fit to it): the best anisotropic "
+            "model against the best isotropic one; ratio = E(best isotropic) / E(best anisotropic), what the "
+            "second roughness buys.")
+        d.table(["material", "class", "best anisotropic", "error", "best isotropic", "error", "ratio"],
+                [[r["material"], r["class"], r["aniso"], fmt(r["error_aniso"]), r["iso"], fmt(r["error_iso"]),
+                  f"{r['ratio']:.3g}×"] for r in c.anisotropic], ["l", "l", "l", "r", "l", "r", "r"])
+    if c.siblings:
+        d.p("On the isotropic materials (scored on the isotropic standard set) an anisotropic model can do no "
+            "better than its isotropic sibling at the optimum and should come out isotropic, with the "
+            "sibling's error: ratio = E(anisotropic) / E(sibling).")
+        d.table(["anisotropic", "isotropic sibling", "n", "median ratio", "lowest", "highest"],
+                [[r["model"], r["sibling"], r["n"], fmt(r["median_ratio"], 5), fmt(r["min_ratio"], 5),
+                  fmt(r["max_ratio"], 5)] for r in c.siblings], ["l", "l", "r", "r", "r", "r"])
 
 
 def _half_mirror_section(d: Doc, c: ReportContent) -> None:
@@ -313,7 +346,11 @@ def _materials_section(d: Doc, c: ReportContent) -> None:
                 f"{r['model']} {de:.2f}" for r, de in zip(fits, info["delta_e"], strict=True))
         d.p(line + ".")
         d.img(c.rel(info["slice"]), f"{name}: θh × θd slice at φd = 90°, data | {fits[0]['model']} | difference.")
-        d.img(c.rel(info["lobes"]), f"{name}: incidence-plane lobes (θi = 30°, 60°; "
+        if info.get("phi_slice"):
+            d.img(c.rel(info["phi_slice"]), f"{name}: θh × φh slice at θd = 10°, φd = 90° (φh = 0 along the "
+                  f"tangent), data | {fits[0]['model']} | difference: an isotropic BRDF is constant along φh.")
+        planes = " in the planes along (φ = 0°) and across (φ = 90°) the tangent" if info.get("phi_slice") else ""
+        d.img(c.rel(info["lobes"]), f"{name}: incidence-plane lobes{planes} (θi = 30°, 60°; "
               f"{'log' if info['lobes_log'] else 'linear'} scale), data and the best {len(fits)} fits.")
         if info.get("spheres"):
             spp = c.render_size[1]
@@ -328,12 +365,15 @@ def _all_errors_section(d: Doc, c: ReportContent) -> None:
     d.p("Ngan error per material (rows, by class) and model; the lowest of each row in bold. Löw E2 columns are in "
         "`errors.csv`.")
     order = sorted(table.materials, key=lambda m: (CLASSES.index(table.classes[m]), m))
+    with_set = len(set(table.scoring_set.values())) > 1 or ANISOTROPIC_SET in table.scoring_set.values()
     rows = []
     for m in order:
         b = table.best_model(m)
-        rows.append([m, table.classes[m]] + [(f"**{fmt(table.ngan.get((m, k)), 3)}**" if k == b
-                                               else fmt(table.ngan.get((m, k)), 3)) for k in table.models])
-    d.table(["material", "class"] + table.models, rows, ["l", "l"] + ["r"] * len(table.models))
+        rows.append([m, table.classes[m]] + ([table.scoring_set[m]] if with_set else [])
+                    + [(f"**{fmt(table.ngan.get((m, k)), 3)}**" if k == b else fmt(table.ngan.get((m, k)), 3))
+                       for k in table.models])
+    d.table(["material", "class"] + (["set"] if with_set else []) + table.models, rows,
+            ["l", "l"] + (["l"] if with_set else []) + ["r"] * len(table.models))
     d.p("Files: `errors.csv` (Ngan and E2 per material × model"
         + (", published columns" if c.with_published else "") + "), `summary.csv`, `params.jsonl` (the fits), "
         "`figures/`.")

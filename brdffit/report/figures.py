@@ -278,33 +278,55 @@ def material_slice(material, record, path) -> Path:
     return save(fig, path)
 
 
-LOBE_THETA_I = (30.0, 60.0)
-
-
-def lobe_needs_log(material, theta_i=LOBE_THETA_I, ratio: float = 30.0) -> bool:
-    """Whether the data's incidence-plane lobes span more than `ratio` (then a log axis shows them better)."""
-    import jax.numpy as jnp
-
+def material_phi_slice(material, record, path) -> Path:
+    """θh × φh slice at θd = 10°, φd = 90° of an anisotropic material: data | fit | difference
+    (`brdffit.plots.plot_phi_slice`)."""
     from brdffit import plots
 
+    fig = plots.plot_phi_slice(material, record)
+    fig.set_size_inches(13.5, 4.3)
+    fig.suptitle(f"{material.name}: θh × φh slice at θd = {plots.slices.PHI_SLICE_THETA_D:g}°, φd = 90° (φh = 0: "
+                 f"along the tangent), best fit {record['model']} (Ngan E = {float(record['error']):.3g})\n"
+                 "luminance Y, grey = below the horizon")
+    return save(fig, path)
+
+
+LOBE_THETA_I = (30.0, 60.0)
+#: the plane azimuths of an anisotropic material's lobes: along its tangent and across it
+LOBE_PLANES_ANISOTROPIC = (0.0, 90.0)
+
+
+def lobe_planes(material) -> tuple[float, ...]:
+    """The incidence-plane azimuths the report draws a material's lobes in: two for an anisotropic one."""
+    return LOBE_PLANES_ANISOTROPIC if getattr(material, "anisotropic", False) else (0.0,)
+
+
+def lobe_needs_log(material, theta_i=LOBE_THETA_I, ratio: float = 30.0, planes=(0.0,)) -> bool:
+    """Whether the data's incidence-plane lobes span more than `ratio` (then a log axis shows them better)."""
+    from brdffit import plots
+    from brdffit.plots._fits import material_values
+
     lo, hi = np.inf, 0.0
-    for ti in theta_i:
-        wi, wo = plots.incidence_plane(ti, np.linspace(-85.0, 85.0, 69))
-        v = plots.lobe_values(np.asarray(material.evaluate(jnp.asarray(wi), jnp.asarray(wo))), ti)
-        v = v[np.isfinite(v) & (v > 0)]
-        if v.size:
-            lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
+    for ph in planes:
+        for ti in theta_i:
+            wi, wo = plots.incidence_plane(ti, np.linspace(-85.0, 85.0, 69), ph)
+            v = plots.lobe_values(material_values(material, wi, wo), ti)
+            v = v[np.isfinite(v) & (v > 0)]
+            if v.size:
+                lo, hi = min(lo, float(v.min())), max(hi, float(v.max()))
     return bool(hi > ratio * lo)
 
 
 def material_lobes(material, records, path) -> tuple[Path, bool]:
-    """Incidence-plane lobes at θi = 30°, 60° of the data and the best fits (`brdffit.plots.plot_lobe`), on a
-    log axis when the data spans more than 30× (specular), else linear. Returns (path, log)."""
+    """Incidence-plane lobes at θi = 30°, 60° of the data and the best fits (`brdffit.plots.plot_lobe`), in the
+    planes of `lobe_planes` (along and across the tangent for an anisotropic material), on a log axis when the
+    data spans more than 30× (specular), else linear. Returns (path, log)."""
     from brdffit import plots
 
-    log = lobe_needs_log(material)
-    fig = plots.plot_lobe(material, records, theta_i=LOBE_THETA_I, log=log)
-    fig.set_size_inches(11.5, 7.6)
+    planes = lobe_planes(material)
+    log = lobe_needs_log(material, planes=planes)
+    fig = plots.plot_lobe(material, records, theta_i=LOBE_THETA_I, log=log, planes=planes)
+    fig.set_size_inches(11.5 * len(planes), 7.6)
     if not log:  # a linear polar radius gets many crowded tick labels at this size: keep three
         from matplotlib import ticker
 

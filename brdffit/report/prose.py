@@ -160,3 +160,47 @@ def config_text(config) -> str:
 
 def _or_model(value) -> str:
     return "the model's" if value is None else str(value)
+
+
+def scoring_sets_text(table) -> str:
+    """Which set each material's errors are on, when the report has an anisotropic material or model ("" when
+    every material and model is isotropic: then everything is on the isotropic standard set)."""
+    from brdffit.report.table import ANISOTROPIC_SET, anisotropic_models
+
+    aniso_mats = [m for m in table.materials if table.scoring_set.get(m) == ANISOTROPIC_SET]
+    aniso_models = anisotropic_models(table.models)
+    if not aniso_mats and not aniso_models:
+        return ""
+    out = []
+    if aniso_mats:
+        out.append(f"{len(aniso_mats)} of the {len(table.materials)} materials are anisotropic (their reflectance "
+                   "depends on the half vector's azimuth φh): every model's fit to them, isotropic or not, is made "
+                   "and scored on the 4-D standard set over (θh, φh, θd, φd) with the same θ < 80° cut and the "
+                   "measure weights generalised (docs/metric.md, \"Anisotropic measurement sets\"), in the "
+                   "material's tangent frame.")
+    iso = len(table.materials) - len(aniso_mats)
+    if iso:
+        more = (" The anisotropic models' fits to them are made on the 4-D sets (on the isotropic set, φh = 0 "
+                "leaves their second roughness free) and scored on the isotropic standard set like the others."
+                if aniso_models else "")
+        out.append(f"The other {iso} material(s) are scored on the isotropic standard set.{more}")
+    out.append("So every error in one material's row is on one set; the set of each row is errors.csv's `set`.")
+    return " ".join(out)
+
+
+def anisotropic_conclusions(gain, siblings) -> list[str]:
+    """The conclusions on anisotropy: the gain of the best anisotropic model on each anisotropic target, and
+    whether the anisotropic models match their isotropic siblings on the isotropic materials."""
+    out = []
+    if gain:
+        parts = [f"{r['material']} {r['ratio']:.3g}× ({r['aniso']} {fmt(r['error_aniso'])} vs {r['iso']} "
+                 f"{fmt(r['error_iso'])})" for r in gain]
+        out.append("On the anisotropic targets the best anisotropic model's error is below the best isotropic "
+                   "one's by: " + "; ".join(parts) + ".")
+    if siblings:
+        dev = lambda r: max(abs(r["max_ratio"] - 1.0), abs(r["min_ratio"] - 1.0))  # noqa: E731
+        worst = max(siblings, key=dev)
+        out.append(f"On the isotropic materials the anisotropic models stay within {pct(dev(worst))} of "
+                   f"their isotropic siblings (largest: {worst['model']} vs {worst['sibling']}); median ratios "
+                   + ", ".join(f"{r['model']} {fmt(r['median_ratio'], 5)}" for r in siblings) + ".")
+    return out

@@ -1,6 +1,10 @@
 """Scoring of fitted and published params on the standard measurement set: the Ngan error and Löw E2 of
 `brdffit.metrics` (docs/metric.md), one jitted evaluation per model and one jitted scorer for every
-(params, material) pair."""
+(params, material) pair.
+
+The set is the material's: an isotropic material's fits (of isotropic and anisotropic models alike) are scored
+on the isotropic standard set, an anisotropic material's (`Material.anisotropic`) on the 4-D standard set
+(`brdffit.measure_aniso`, "standard"), so every error in one material's row is on one set."""
 
 from __future__ import annotations
 
@@ -9,7 +13,7 @@ import math
 
 import numpy as np
 
-from brdffit.report.table import Table
+from brdffit.report.table import ANISOTROPIC_SET, ISOTROPIC_SET, Table
 
 GB_SCALE = (1.0, 1.15, 1.66)  # MERL's per-channel factors of G and B relative to R (docs/formats.md)
 
@@ -55,12 +59,35 @@ def _scorer():
     return score
 
 
-def scored_on_standard_set(rec: dict, metric: str = "ngan") -> bool:
-    """Whether a record's own `error` and `e2` are its errors on the standard set: it says it was fitted with
-    the `metric` objective and a full set of stride (1, 1, 1) (`settings`), and carries both numbers."""
+def scoring_set_name(material) -> str:
+    """The set a material's fits are scored on: `ANISOTROPIC_SET` for an anisotropic material, else
+    `ISOTROPIC_SET`."""
+    return ANISOTROPIC_SET if getattr(material, "anisotropic", False) else ISOTROPIC_SET
+
+
+def scoring_set(material):
+    """The MeasurementSet of `scoring_set_name(material)` (both builders are cached)."""
+    from brdffit.measure import standard_set
+    from brdffit.measure_aniso import anisotropic_set
+
+    return anisotropic_set("standard") if scoring_set_name(material) == ANISOTROPIC_SET else standard_set()
+
+
+def scored_on_standard_set(rec: dict, metric: str = "ngan", anisotropic: bool = False) -> bool:
+    """Whether a record's own `error` and `e2` are its errors on the scoring set: it says (`settings`) it was
+    fitted with the `metric` objective on the full set of that kind — the isotropic stride (1, 1, 1), or with
+    `anisotropic` the 4-D "standard" resolution — and carries both numbers."""
+    from brdffit.measure_aniso import RESOLUTIONS
+
     cfg = (rec.get("settings") or {}).get("config") or {}
+    if anisotropic:
+        res = cfg.get("full_resolution", "standard")
+        standard = res == "standard" if isinstance(res, str) else list(res) == list(RESOLUTIONS["standard"])
+        on_set = bool(cfg.get("anisotropic")) and standard
+    else:
+        on_set = not cfg.get("anisotropic") and list(cfg.get("full_stride", ())) == [1, 1, 1]
     return (
-        list(cfg.get("full_stride", ())) == [1, 1, 1]
+        on_set
         and cfg.get("metric") == metric
         and all(isinstance(rec.get(k), int | float) and math.isfinite(rec[k]) for k in ("error", "e2"))
     )
@@ -72,29 +99,28 @@ def evaluate(table: Table, materials, published: dict | None, stream=None, later
     rescaled) and both errors of the published fits after Ngan (`later`: (material, model, label, metric, params,
     where) tuples, into `table.later`). A fit made on the standard set brings its numbers in its record
     (`scored_on_standard_set`); only the others (subset fits, records of older versions) and the published params
-    are evaluated here, one standard-set sampling per material that needs one."""
+    are evaluated here, one sampling of its scoring set (`scoring_set`) per material that needs one."""
     import jax.numpy as jnp
 
-    from brdffit.measure import standard_set
-
-    mset = standard_set()
     score = _scorer()
     later_of = {}
     for entry in later or ():
         later_of.setdefault(entry[0], []).append(entry)
     for i, mat in enumerate(materials):
+        aniso = scoring_set_name(mat) == ANISOTROPIC_SET
+        table.scoring_set[mat.name] = scoring_set_name(mat)
         todo, todo_e2 = [], []
         for model in table.models:
             rec = table.records.get((mat.name, model))
             if rec is not None:
-                if scored_on_standard_set(rec):
+                if scored_on_standard_set(rec, anisotropic=aniso):
                     table.ngan[(mat.name, model)] = float(rec["error"])
                     table.e2[(mat.name, model)] = float(rec["e2"])
                 else:
                     todo.append((model, rec))
             rec = table.e2_records.get((mat.name, model))
             if rec is not None:
-                if scored_on_standard_set(rec, "low-e2"):
+                if scored_on_standard_set(rec, "low-e2", aniso):
                     table.e2_fit[(mat.name, model)] = float(rec["e2"])
                 else:
                     todo_e2.append((model, rec))
@@ -105,6 +131,7 @@ def evaluate(table: Table, materials, published: dict | None, stream=None, later
         if stream is not None:
             stream.write(f"\rscoring on the standard set: {i + 1}/{len(materials)} {mat.name:<30}")
             stream.flush()
+        mset = scoring_set(mat)
         data = jnp.asarray(mat.sample(mset))
         for model, rec in todo:
             ngan, e2, _, _ = score(_model_values(model, rec["params"], mset), data, mset)

@@ -12,6 +12,9 @@ import numpy as np
 from brdffit.report.classes import CLASSES
 from brdffit.report.numbers import as_float
 
+#: the names of the two sets a material's fits are scored on (`brdffit.report.scoring`; errors.csv's `set`)
+ISOTROPIC_SET, ANISOTROPIC_SET = "standard", "4-D standard"
+
 
 def half_mirror_pairs() -> tuple[tuple[str, str], ...]:
     """(half-vector model, mirror model) pairs, from the models' `counterparts` ("mirror")."""
@@ -52,6 +55,8 @@ class Table:
     # (material, model, source label) -> a published fit after Ngan et al. 2005 (Löw E1/E2, Bagher): "metric" it
     # was fitted with (None: not stated), its "ngan" error and "e2" on the standard set, "params", "where"
     later: dict = field(default_factory=dict)
+    # material -> the set its errors are on (ISOTROPIC_SET or ANISOTROPIC_SET)
+    scoring_set: dict = field(default_factory=dict)
 
     def column(self, model: str, kind: str = "ngan") -> np.ndarray:
         d = getattr(self, kind)
@@ -104,6 +109,54 @@ def summary(table: Table) -> list[dict]:
             "median_seconds": float(np.median([as_float(r.get("seconds")) for r in recs])) if recs else math.nan,
         })
     return rows
+
+
+def anisotropic_models(models) -> list[str]:
+    """The anisotropic models (`Model.anisotropic`) among `models`, in order."""
+    from brdffit.models import get_model
+
+    return [m for m in models if get_model(m).anisotropic]
+
+
+def anisotropic_gain(table: Table) -> list[dict]:
+    """Per material scored on the 4-D set (an anisotropic target), when the table has both kinds of model: the
+    best anisotropic and the best isotropic model, their errors and the ratio best isotropic / best anisotropic
+    (how much the second roughness buys; > 1: anisotropic lower)."""
+    aniso = anisotropic_models(table.models)
+    iso = [m for m in table.models if m not in aniso]
+    if not aniso or not iso:
+        return []
+    out = []
+    for mat in table.materials:
+        if table.scoring_set.get(mat) != ANISOTROPIC_SET:
+            continue
+        a, i = table.best_model(mat, aniso), table.best_model(mat, iso)
+        if a is None or i is None:
+            continue
+        ea, ei = table.ngan[(mat, a)], table.ngan[(mat, i)]
+        out.append({"material": mat, "class": table.classes[mat], "aniso": a, "error_aniso": ea, "iso": i,
+                    "error_iso": ei, "ratio": ei / ea if ea > 0 else math.inf})
+    return out
+
+
+def sibling_ratios(table: Table) -> list[dict]:
+    """Per anisotropic model whose isotropic sibling (`counterparts` ("isotropic", M)) is in the table, over the
+    isotropic materials (scored on the isotropic set): n, median and largest ratio E(anisotropic)/E(sibling) —
+    1 where the fit comes out isotropic, as it should on isotropic data."""
+    from brdffit.models import get_model
+
+    out = []
+    for m in anisotropic_models(table.models):
+        sib = next((o for rel, o in get_model(m).counterparts if rel == "isotropic"), None)
+        if sib is None or sib not in table.models:
+            continue
+        r = np.array([table.ngan[(k, m)] / table.ngan[(k, sib)] for k in table.materials
+                      if table.scoring_set.get(k) == ISOTROPIC_SET and (k, m) in table.ngan and (k, sib) in table.ngan
+                      and table.ngan[(k, sib)] > 0])
+        if r.size:
+            out.append({"model": m, "sibling": sib, "n": int(r.size), "median_ratio": float(np.median(r)),
+                        "max_ratio": float(np.max(r)), "min_ratio": float(np.min(r))})
+    return out
 
 
 def rank_key(row: dict):
