@@ -185,6 +185,92 @@ def test_gltf_files_load_and_conform(tmp_path):
     }
 
 
+def _khr_anisotropy_numpy(base, specular, specular_color, roughness, strength, rotation, wi, wo):
+    """KHR_materials_anisotropy's BRDF (the extension's "Implementation": D_GGX_anisotropic, V_GGX_anisotropic,
+    F_Schlick(f0, f90, VdotH)) with KHR_materials_specular's dielectric layering (metallic 0), in NumPy."""
+    t = np.array([np.cos(rotation), np.sin(rotation), 0.0])
+    b = np.cross([0.0, 0.0, 1.0], t)
+    h = wi + wo
+    h /= np.linalg.norm(h, axis=-1, keepdims=True)
+    nl, nv, nh, vh = wi[:, 2], wo[:, 2], h[:, 2], np.sum(wo * h, -1)
+    ab = roughness**2
+    at = ab * (1 - strength**2) + strength**2
+    a2 = at * ab
+    fv = np.stack([ab * (h @ t), at * (h @ b), a2 * nh], -1)
+    w2 = a2 / np.sum(fv * fv, -1)
+    d = a2 * w2 * w2 / np.pi
+    ggxv = nl * np.linalg.norm(np.stack([at * (wo @ t), ab * (wo @ b), nv], -1), axis=-1)
+    ggxl = nv * np.linalg.norm(np.stack([at * (wi @ t), ab * (wi @ b), nl], -1), axis=-1)
+    v = np.clip(0.5 / (ggxv + ggxl), 0.0, 1.0)
+    f0 = np.minimum(0.04 * np.asarray(specular_color), 1.0) * specular
+    fr = f0 + (specular - f0) * ((1 - vh) ** 5)[:, None]
+    return fr * (d * v)[:, None] + (1 - fr.max(-1, keepdims=True)) * np.asarray(base) / np.pi
+
+
+@pytest.mark.parametrize("ax,ay", [(0.08, 0.35), (0.4, 0.12)])
+def test_gltf_anisotropic_export_is_the_extension_and_ours_for_a_grey_lobe(tmp_path, ax, ay):
+    """ggx-aniso → KHR_materials_anisotropy: the exported evaluation is the extension's formula (an independent
+    NumPy transcription, at random directions); with no diffuse and a grey ks (where glTF's F90 and diffuse weight
+    equal ours) it equals our model to 1e-10 wherever the extension's clamp V ≤ 1 does not bite (cos θi, cos θo
+    > ½) — the mapping of (αx, αy) to roughness, strength and rotation is right for either axis being the
+    rougher — and export.json reports the clamp's deviation at grazing pairs; the file carries TANGENTs along
+    the latitude lines."""
+    pygltflib = pytest.importorskip("pygltflib")
+    from brdffit.export import gltf
+
+    params = {"kd": [0.0, 0.0, 0.0], "ks": [0.8, 0.8, 0.8], "alpha_x": ax, "alpha_y": ay, "f0": 0.6}
+    rec = {"material": "brushed", "model": "ggx-aniso", "params": params}
+    (e,) = export_results([rec], "gltf", tmp_path)
+    assert not e["exact"] and any("clamps V" in n for n in e["notes"])
+    ex = gltf.express("ggx-aniso", params)
+    spec = ex.spec
+    model = get_model("ggx-aniso")
+    rng = np.random.default_rng(5)
+    th, ph = np.arccos(rng.uniform(0.5, 1.0, (2, 3000))), rng.uniform(0, 2 * np.pi, (2, 3000))
+    wi, wo = (np.stack([np.sin(t) * np.cos(q), np.sin(t) * np.sin(q), np.cos(t)], -1)
+              for t, q in zip(th, ph, strict=True))
+    ours = np.asarray(model.eval(model.params_from(params), jnp.asarray(wi), jnp.asarray(wo)))
+    np.testing.assert_allclose(np.asarray(ex.evaluate(jnp.asarray(wi), jnp.asarray(wo))), ours, rtol=1e-10)
+    swapped = gltf.express("ggx-aniso", dict(params, alpha_x=ay, alpha_y=ax))  # the other axis: not the same lobe
+    assert np.max(np.abs(np.asarray(swapped.evaluate(jnp.asarray(wi), jnp.asarray(wo))) / ours - 1)) > 0.5
+    ext = json.loads((tmp_path / e["file"]).read_text())["materials"][0]["extensions"]["KHR_materials_anisotropy"]
+    assert ext == {"anisotropyStrength": spec["anisotropy"]["strength"],
+                   "anisotropyRotation": spec["anisotropy"]["rotation"]}
+    assert ext["anisotropyRotation"] == (0.0 if ax > ay else pytest.approx(np.pi / 2))
+    rng = np.random.default_rng(3)
+    wi, wo = (v / np.linalg.norm(v, axis=-1, keepdims=True) for v in
+              (rng.normal(size=(2000, 3)) * [1, 1, 0.5] + [0, 0, 0.6] for _ in range(2)))
+    up = (wi[:, 2] > 0.02) & (wo[:, 2] > 0.02)
+    wi, wo = wi[up], wo[up]
+    for kd in ([0.0, 0.0, 0.0], [0.3, 0.2, 0.1]):  # and with a diffuse base (then not exact, but the formula)
+        p = dict(params, kd=kd, ks=[0.7, 0.5, 0.3])
+        x = gltf.express("ggx-aniso", p)
+        want = _khr_anisotropy_numpy(x.spec["base_color"], x.spec["specular"], x.spec["specular_color"],
+                                     x.spec["roughness"], x.spec["anisotropy"]["strength"],
+                                     x.spec["anisotropy"]["rotation"], wi, wo)
+        np.testing.assert_allclose(np.asarray(x.evaluate(jnp.asarray(wi), jnp.asarray(wo))), want, rtol=1e-10)
+    g = json.loads((tmp_path / e["file"]).read_text())
+    gl = pygltflib.GLTF2().load(str(tmp_path / e["file"]))
+    assert "KHR_materials_anisotropy" in gl.extensionsUsed
+    prim = g["meshes"][0]["primitives"][0]
+    acc = g["accessors"][prim["attributes"]["TANGENT"]]
+    assert acc["type"] == "VEC4" and acc["componentType"] == 5126
+    blob = _gltf_buffer(g)
+    for bv in g["bufferViews"]:
+        assert bv["byteOffset"] % 4 == 0 and bv["byteOffset"] + bv["byteLength"] <= len(blob)
+    view = g["bufferViews"][acc["bufferView"]]
+    tan = np.frombuffer(blob, np.float32, acc["count"] * 4, view["byteOffset"]).reshape(-1, 4)
+    nacc = g["accessors"][prim["attributes"]["NORMAL"]]
+    nrm = np.frombuffer(blob, np.float32, nacc["count"] * 3, g["bufferViews"][nacc["bufferView"]]["byteOffset"])
+    nrm = nrm.reshape(-1, 3)
+    np.testing.assert_allclose(np.linalg.norm(tan[:, :3], axis=-1), 1.0, atol=1e-6)
+    np.testing.assert_allclose(tan[:, 3], 1.0)
+    np.testing.assert_allclose(np.sum(tan[:, :3] * nrm, -1), 0.0, atol=1e-6)
+    away = np.abs(nrm[:, 1]) < 0.99  # the renderer's frame: normalize(y × n), away from the poles
+    lat = np.cross([0.0, 1.0, 0.0], nrm[away])
+    np.testing.assert_allclose(tan[away, :3], lat / np.linalg.norm(lat, axis=-1, keepdims=True), atol=1e-5)
+
+
 # ------------------------------------------------------------------------------------------- MERL
 
 

@@ -151,9 +151,16 @@ SIZE, SPP = 64, 1024  # converged: the difference halves from 256 to 1024 spp (0
 LIGHT_POS, LIGHT_I = (-3.0, 4.0, 5.0), 150.0  # brdffit's "point" lighting preset (brdffit.render.scene)
 
 
-def mitsuba_sphere(bsdf, size, spp):
+def mitsuba_sphere(bsdf, size, spp, pole_up: bool = False):
     """The sphere-grid scene of `brdffit render --lighting point` in Mitsuba: unit sphere at the origin, the
-    preset's point light, black surroundings, the 30° camera at (0, 0, 4.5), box filter, direct lighting."""
+    preset's point light, black surroundings, the 30° camera at (0, 0, 4.5), box filter, direct lighting.
+    `pole_up`: the sphere turned so that its pole (Mitsuba's local z) is the world's +y, so that its ∂p/∂u (the
+    first shading tangent, alpha_u's axis) runs along the latitude lines about +y like brdffit's tangent frame
+    (`render.vec.tangent_frame`); Mitsuba's default sphere has its pole towards this camera."""
+    sphere = {"type": "sphere", "center": [0, 0, 0], "radius": 1.0, "bsdf": bsdf}
+    if pole_up:  # local z -> world +y
+        sphere = {"type": "sphere", "bsdf": bsdf,
+                  "to_world": mi.ScalarTransform4f().rotate(axis=[1, 0, 0], angle=-90.0)}
     scene = mi.load_dict(
         {
             "type": "scene",
@@ -172,7 +179,7 @@ def mitsuba_sphere(bsdf, size, spp):
                     "pixel_format": "rgb",
                 },
             },
-            "sphere": {"type": "sphere", "center": [0, 0, 0], "radius": 1.0, "bsdf": bsdf},
+            "sphere": sphere,
             "light": {
                 "type": "point",
                 "position": list(LIGHT_POS),
@@ -200,6 +207,43 @@ def test_round_trip_render(exported, i):
     rel = np.abs(ours - theirs)[mask].sum() / theirs[mask].sum()
     mirrored = np.abs(ours[:, ::-1] - theirs)[mask].sum() / theirs[mask].sum()
     assert rel <= 0.01 < mirrored, (rel, mirrored)  # and the comparison sees the image's orientation
+
+
+def test_round_trip_render_of_an_anisotropic_sphere(exported):
+    """The brushed ggx-aniso export (alpha_u 0.06 along the tangent, alpha_v 0.3) rendered by Mitsuba on the
+    sphere with its pole up, against brdffit's render of the same BSDF (the export's transcription of Mitsuba's
+    eval, tested above) shaded in brdffit's tangent frame: ≤ 1% mean relative difference over the sphere, so the
+    two renderers' tangent frames agree; with alpha_u and alpha_v swapped (the frame turned by 90°) the
+    difference is many times larger, so the comparison sees the tangent's direction. Our own fit's render differs
+    from Mitsuba's by the export's stated approximations only (Schlick vs exact Fresnel, correlated vs separable
+    G). Measured (64², 1024 spp): 0.42% (Mitsuba's BSDF), 146% swapped, 0.42% our fit; Mitsuba's default sphere
+    (pole towards the camera) 111%."""
+    from brdffit.render import compare
+    from brdffit.render.scene import from_result, from_shader
+
+    out, entries = exported
+    i = 5
+    rec = RECORDS[i]
+    assert rec["model"] == "ggx-aniso" and entries[i]["model"] == "ggx-aniso"
+    ax, ay = rec["params"]["alpha_x"], rec["params"]["alpha_y"]
+
+    def render(ex, a, b):
+        surf = from_shader(lambda p, wi, wo: ex.evaluate(wi, wo), (), lobe_alpha=a, anisotropic=True, lobe_alpha_y=b)
+        return np.asarray(compare.render_sphere(surf, "point", SIZE, SPP), np.float64)
+
+    theirs = mitsuba_sphere(mi.load_file(str(out / entries[i]["file"])), SIZE, SPP, pole_up=True)
+    ours = render(express(rec["model"], rec["params"]), ax, ay)
+    swapped = render(express(rec["model"], dict(rec["params"], alpha_x=ay, alpha_y=ax)), ay, ax)
+    fit = np.asarray(compare.render_sphere(from_result(rec), "point", SIZE, SPP), np.float64)
+    mask = compare.sphere_mask(SIZE) | (theirs.max(-1) > 0) | (ours.max(-1) > 0)
+    assert theirs[mask].mean() > 0.01
+
+    def rel(a):
+        return np.abs(a - theirs)[mask].sum() / theirs[mask].sum()
+
+    assert rel(ours) <= 0.01, rel(ours)
+    assert rel(swapped) > 5 * max(rel(ours), 0.01), (rel(ours), rel(swapped))
+    assert rel(fit) <= 0.02, rel(fit)
 
 
 def test_blend_reflectances_stay_in_mitsubas_range(tmp_path):

@@ -107,8 +107,41 @@ GLTF_DIELECTRIC_F0 = 0.04  # ((1 − ior)/(1 + ior))² at the default ior = 1.5 
 
 def gltf_pbr_eval(p, wi, wo):
     """The glTF 2.0 metallic-roughness BRDF with KHR_materials_specular (see the module docstring), (..., 3)."""
-    a = p["roughness"] ** 2
-    m, spec, _ = ggx_separable(a, wi, wo)
+    m, spec, _ = ggx_separable(p["roughness"] ** 2, wi, wo)
+    return _gltf_layers(p, spec, m, wi, wo)
+
+
+def gltf_anisotropic_eval(p, strength, rotation):
+    """The glTF BRDF above with KHR_materials_anisotropy (Khronos extension, "Anisotropy" and
+    "Implementation"): in the tangent frame rotated by `rotation` (rad, counter-clockwise from the tangent x
+    towards the bitangent y), the roughness along the anisotropy direction t is α_t = mix(α, 1, strength²) and
+    along b it is α_b = α = roughness²; the specular lobe is D_GGX(h; α_t, α_b) · V with the extension's
+    height-correlated V = 0.5 / (cos θi ‖(α_t ωo,t, α_b ωo,b, cos θo)‖ + cos θo ‖(α_t ωi,t, α_b ωi,b, cos θi)‖)
+    clamped to [0, 1] (= G2/(4 cos θi cos θo), Heitz 2014 Eq. 99), Fresnel and layering as in `gltf_pbr_eval`.
+    Returns f(wi, wo) -> (..., 3)."""
+    from brdffit.geometry import rotate_z
+    from brdffit.terms import ndf_aniso as na
+
+    ab = p["roughness"] ** 2
+    at = ab + (1.0 - ab) * strength**2
+
+    def f(wi, wo):
+        li, lo = rotate_z(wi, -rotation), rotate_z(wo, -rotation)  # into the (t, b, n) frame
+        m, ci, co, h, _ = shading_frame(li, lo)
+
+        def norm(w, c):
+            return jnp.sqrt((at * w[..., 0]) ** 2 + (ab * w[..., 1]) ** 2 + c * c)
+
+        vis = jnp.clip(0.5 / jnp.maximum(ci * norm(lo, co) + co * norm(li, ci), 1e-300), 0.0, 1.0)
+        spec = jnp.where(m, na.d_ggx_aniso(h, at, ab) * vis, 0.0)
+        return _gltf_layers(p, spec, m, wi, wo)
+
+    return f
+
+
+def _gltf_layers(p, spec, m, wi, wo):
+    """The glTF layering of a specular lobe `spec` (D·V, shape (...)): Schlick Fresnel with KHR_materials_specular's
+    F0, F90, the (1 − max F)-weighted diffuse and the metal branch (module docstring), (..., 3)."""
     # App. B uses VdotH; for the reflection half vector wo·h = wi·h
     _, _, _, h, hwo = shading_frame(wo, wi)
     s5 = ((1.0 - hwo) ** 5)[..., None]
