@@ -86,3 +86,13 @@ def test_default_models_grow_the_anisotropic_ones_for_anisotropic_data():
     extra = [m for m in aniso if m not in iso]
     assert extra and all(get_model(m).anisotropic for m in extra)
     assert not any(get_model(m).anisotropic for m in iso)
+
+
+def test_default_in_the_model_list_follows_the_data():
+    from brdffit.report.build import default_models, expand_models
+
+    iso, brushed = load_materials("synthetic:gold"), load_materials("synthetic:brushed-aluminium")
+    assert expand_models(None, iso) == default_models()
+    assert expand_models(["default", "ggx-aniso"], iso) == default_models() + ["ggx-aniso"]
+    got = expand_models(["ggx", "default"], brushed)
+    assert got[0] == "ggx" and sorted(got) == sorted(default_models(anisotropic=True))

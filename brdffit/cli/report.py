@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import argparse
 
-from brdffit.report.build import DEFAULT_OUT, build_report, default_models
+from brdffit.report.build import DEFAULT_OUT, build_report
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -28,7 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--model", action="append", metavar="NAME", default=None,
                         help="model to fit and compare (repeatable; `brdffit models` lists them); 'default' = the "
                              "default set (default: the Ngan et al. 2005 fitted models, those tagged 'report' (ggx2) "
-                             "and the models after Ngan (tag post-ngan), 20 in all)")
+                             "and the models after Ngan (tag post-ngan), 20 in all; with anisotropic data also the "
+                             "5 anisotropic models)")
     # the spelling before --model: kept so older command lines still run
     parser.add_argument("--models", nargs="+", action="extend", dest="model", metavar="NAME", help=argparse.SUPPRESS)
     parser.add_argument("--show", nargs="+", metavar="MATERIAL", default=None,
@@ -41,11 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args) -> int:
-    models = None
-    if args.model:
-        models = []
-        for name in args.model:
-            models.extend(default_models() if name == "default" else [name])
+    models = args.model or None  # 'default' is expanded by build_report (it depends on the data's anisotropy)
     out = args.out or (DEFAULT_OUT if not args.data else "report")
     res = build_report(args.data or None, out, models=models, published=args.published, results=args.results,
                        render=not args.no_render, quick=args.quick, show=args.show)

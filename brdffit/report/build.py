@@ -77,6 +77,13 @@ def default_models(anisotropic: bool = False) -> list[str]:
             if m.fitted or "report" in m.tags or "post-ngan" in m.tags or (anisotropic and m.anisotropic)]
 
 
+def expand_models(models, materials) -> list[str]:
+    """The report's models: `models` with each "default" replaced by `default_models` of the materials (the
+    anisotropic models too when one is anisotropic), duplicates dropped; None or empty: the default set."""
+    defaults = default_models(any(getattr(m, "anisotropic", False) for m in materials))
+    return list(dict.fromkeys(n for m in (models or ["default"]) for n in (defaults if m == "default" else [m])))
+
+
 #: the file of the fits the report makes with Löw et al. 2012's E2 as the objective, beside params.jsonl: one per
 #: (material, model) with a published fit made with E2 or with an unstated metric (Bagher et al. 2012)
 E2_FITS = "params-e2.jsonl"
@@ -268,7 +275,8 @@ def build_report(
     show=None,
     stream=None,
 ) -> dict:
-    """Fit (resuming into `<out>/params.jsonl`), score, plot and write the report; returns a dict with the
+    """Fit (resuming into `<out>/params.jsonl`), score, plot and write the report (`models`: names, "default" for
+    `default_models` of the data; None: the default set); returns a dict with the
     paths written (`index_md`, `index_html`, `errors_csv`, `summary_csv`, `params`, `figures`), the `summary`
     rows, `wall_seconds` and the `table`."""
     from brdffit.batch import run_fits
@@ -281,7 +289,8 @@ def build_report(
     stream = stream if stream is not None else sys.stderr
     specs = list(data_specs) if data_specs else ["synthetic:all"]
     for m in models or ():
-        get_model(m)
+        if m != "default":  # the default set, expanded below
+            get_model(m)
     if config is None:
         config = quick_config() if quick else report_config()
     out = Path(out)
@@ -290,7 +299,7 @@ def build_report(
 
     # ---- fits and the table
     materials = load_materials(specs)
-    models = list(dict.fromkeys(models or default_models(any(m.anisotropic for m in materials))))
+    models = expand_models(models, materials)
     seeded = _seed_results(out_jsonl, results, materials, models, stream)
     pub_params, later, not_compared = _published_for(published, materials, models) if published else (None, [], [])
     e2_models = _e2_models(later)
