@@ -374,14 +374,18 @@ def test_ndf_jvp_finite():
         (ndf.d_sgd, ndf.lambda_sgd, (1.0, 1.9)),
         (ndf.d_sgd, ndf.lambda_sgd, (0.1, 1.0)),
     ]
+    compiled = {}  # one program per NDF (the shape params and both tangents are its inputs)
     for d, lam, shape in cases:
-        both = jax.jit(lambda *s, d=d, lam=lam: (d(c, *s), 1.0 / (1.0 + lam(c, *s))))
-        for k in range(2):
-            tang = tuple(1.0 if j == k else 0.0 for j in range(2))
-            (val, g), (dv, dg) = jax.jvp(both, shape, tang)
-            for arr in (val, g, dv, dg):
+        if d not in compiled:
+            def both(s, d=d, lam=lam):
+                return d(c, *s), 1.0 / (1.0 + lam(c, *s))
+
+            compiled[d] = jax.jit(jax.vmap(lambda s, t, f=both: jax.jvp(f, (s,), (t,)), in_axes=(None, 0)))
+        (val, g), (dv, dg) = compiled[d](jnp.asarray(shape, jnp.float64), jnp.eye(2))
+        for k in range(2):  # the tangent along each shape param
+            for arr in (val[k], g[k], dv[k], dg[k]):
                 assert np.all(np.isfinite(arr)), (d.__name__, shape, k)
-            assert float(g[0]) == 0.0 and float(g[-1]) == 1.0
+            assert float(g[k, 0]) == 0.0 and float(g[k, -1]) == 1.0
 
 
 # ----------------------------------------------------------- reciprocity, horizon, bounds, gradients

@@ -5,8 +5,10 @@ shared pass renders each surface's own params, exactly as a pass compiled for it
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from brdffit.data import synthetic
+from brdffit.models import get_model
 from brdffit.render import compare, trace
 from brdffit.render.presets import sphere_camera, sphere_scene
 from brdffit.render.scalarize import scalarize
@@ -95,3 +97,25 @@ def test_report_sphere_grid_reuses_passes_across_materials():
     compare.render_sphere(from_model(recs[0]["model"], GGX_B), "sun", 16, 2)
     compare.render_sphere(from_model(recs[0]["model"], GGX_A), "sun", 16, 2)
     assert len(trace._PASSES) <= n + 1
+
+
+def test_a_shader_too_big_to_replay_on_scalars_is_evaluated_on_arrays():
+    """The replay's size is capped (`scalarize.MAX_SCALAR_OPS`): GTR's 96-node Λ quadrature (~11k scalar ops,
+    a tens-of-seconds compile) is shaded on arrays, every closed-form model in the registry (≤ 350) on scalars;
+    both paths give the model's values."""
+    from brdffit.render import scalarize as sc
+    from brdffit.render.scalarize import NotScalarizable, scalarizable
+
+    gtr = from_model("microfacet:gtr:smith-correlated:schlick", {"alpha": 0.3, "gamma": 1.5})
+    assert not gtr._scalar_brdf and from_model("disney")._scalar_brdf and from_model("ggx")._scalar_brdf
+    with pytest.raises(NotScalarizable, match="scalar operations"):
+        z = V(jnp.float32(0.3), jnp.float32(0.1), jnp.float32(0.9))
+        sc.scalarize(gtr.shader, z, z, params=gtr.params)
+    assert scalarizable(from_model("disney").shader, params=from_model("disney").params)
+    wi = jnp.asarray([[0.3, 0.2, 0.93]], jnp.float32)
+    wi = wi / jnp.linalg.norm(wi)
+    wo = jnp.asarray([[-0.25, 0.1, 0.96]], jnp.float32)
+    wo = wo / jnp.linalg.norm(wo)
+    model = get_model("microfacet:gtr:smith-correlated:schlick")
+    want = np.asarray(model.eval(model.params_from({"alpha": 0.3, "gamma": 1.5}), wi, wo))
+    np.testing.assert_allclose(np.asarray(gtr.brdf(wi, wo)), want, rtol=1e-4)

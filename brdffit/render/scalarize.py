@@ -8,8 +8,9 @@ single ray ((3,) inputs), and replays its jaxpr with every array held as a NumPy
 values: elementwise primitives are applied per element, structural ones (broadcast, reshape, slice,
 concatenate, reductions, small dot products, nested jit / custom-derivative calls) rearrange the
 elements. The result is the same computation expressed on scalars, which vmap turns into plain (N,)
-arithmetic. A function using any other primitive (host callbacks, gathers, control flow) raises
-`NotScalarizable`, and the caller evaluates it on arrays instead.
+arithmetic. A function using any other primitive (host callbacks, gathers, control flow), or one whose
+replay would exceed MAX_ELEMENTS per array or MAX_SCALAR_OPS in all, raises `NotScalarizable`, and the caller
+evaluates it on arrays instead.
 """
 
 from __future__ import annotations
@@ -48,6 +49,11 @@ REDUCERS = {
 #: Largest intermediate array a replay takes on (per ray): a model that builds bigger ones (a table of Λ, a
 #: quadrature) is evaluated on arrays instead, where its parameter-only parts are computed once per pass.
 MAX_ELEMENTS = 512
+#: Most scalar operations a replay may emit (per ray): the replay unrolls every array op into one op per element,
+#: so a function whose arrays are small but many (GTR's 96-node Λ quadrature: ~11k scalar ops, against ≤ 350 for
+#: every closed-form model in the registry) becomes a program XLA compiles for tens of seconds (24 s for an 8 × 8
+#: render of microfacet:gtr:smith-correlated, 1 s on arrays); it is evaluated on arrays instead.
+MAX_SCALAR_OPS = 2000
 
 
 class NotScalarizable(Exception):
@@ -70,9 +76,12 @@ def _read(env, v):
     return env[v]
 
 
-def _elementwise(prim, args, params):
+def _elementwise(prim, args, params, budget):
     args = np.broadcast_arrays(*args)
     shape = args[0].shape
+    budget[0] -= math.prod(shape)
+    if budget[0] < 0:
+        raise NotScalarizable(f"more than {MAX_SCALAR_OPS} scalar operations")
     out = np.empty(shape, dtype=object)
     for idx in np.ndindex(shape):
         out[idx] = prim.bind(*(a[idx] for a in args), **params)
@@ -98,7 +107,10 @@ def _dot_general(a, b, params):
     return np.tensordot(a, b, axes=(tuple(lc), tuple(rc)))
 
 
-def _eval(jaxpr, consts, args):
+def _eval(jaxpr, consts, args, budget=None):
+    """Replay `jaxpr` on object arrays of scalars; `budget` ([scalar ops left], shared with nested calls) caps the
+    replay's size (MAX_SCALAR_OPS)."""
+    budget = [MAX_SCALAR_OPS] if budget is None else budget
     env = {}
     for v, c in zip(jaxpr.constvars, consts, strict=True):
         env[v] = _obj(c)
@@ -111,7 +123,7 @@ def _eval(jaxpr, consts, args):
         ins = [_read(env, v) for v in eqn.invars]
         p = eqn.params
         if name in ELEMENTWISE:
-            outs = [_elementwise(eqn.primitive, ins, p)]
+            outs = [_elementwise(eqn.primitive, ins, p, budget)]
         elif name in REDUCERS:
             outs = [_reduce(REDUCERS[name], ins[0], p["axes"])]
         elif name == "broadcast_in_dim":
@@ -161,12 +173,12 @@ def _eval(jaxpr, consts, args):
         elif name in ("pjit", "jit", "closed_call", "core_call", "remat", "checkpoint"):
             cj = p.get("jaxpr") or p.get("call_jaxpr")
             if hasattr(cj, "jaxpr"):
-                outs = _eval(cj.jaxpr, cj.consts, ins)
+                outs = _eval(cj.jaxpr, cj.consts, ins, budget)
             else:
-                outs = _eval(cj, [], ins)
+                outs = _eval(cj, [], ins, budget)
         elif name in ("custom_jvp_call", "custom_vjp_call", "custom_vjp_call_jaxpr"):
             cj = p.get("call_jaxpr") or p.get("fun_jaxpr")
-            outs = _eval(cj.jaxpr, cj.consts, ins[len(ins) - len(cj.jaxpr.invars) :])
+            outs = _eval(cj.jaxpr, cj.consts, ins[len(ins) - len(cj.jaxpr.invars) :], budget)
         else:
             raise NotScalarizable(f"primitive {name!r}")
         for v, o in zip(eqn.outvars, outs, strict=True):
