@@ -106,7 +106,9 @@ EXPENSIVE_WORK = 30.0
 
 
 def model_configs(models, quick: bool = False) -> dict:
-    """Per-model overrides of the report's fit config: the expensive models' subset polish (`EXPENSIVE_WORK`)."""
+    """Per-model overrides of the report's fit config: the expensive models' subset polish (`EXPENSIVE_WORK`) on the
+    isotropic sets (a 4-D fit has no strides: an anisotropic model, or any model on anisotropic data, is polished on
+    the 4-D standard set; anisotropic models get no override)."""
     from brdffit.fit import FitConfig
     from brdffit.fit.space import step_work
     from brdffit.models import get_model
@@ -114,7 +116,7 @@ def model_configs(models, quick: bool = False) -> dict:
     if quick:
         return {}
     subset = FitConfig(full_stride=(1, 2, 2), coarse_stride=(1, 4, 8))
-    return {m: subset for m in models if step_work(get_model(m)) >= EXPENSIVE_WORK}
+    return {m: subset for m in models if step_work(get_model(m)) >= EXPENSIVE_WORK and not get_model(m).anisotropic}
 
 
 def quick_config():
@@ -219,6 +221,9 @@ def _e2_models(later: list) -> list[str]:
     return sorted({model for _, model, _, metric, _, _ in later if metric != "ngan"})
 
 
+SHOWN = "given with --show"  # why a material named by --show is drawn
+
+
 def _choose(table: Table, show) -> list[tuple[str, str]]:
     """Materials for the per-material figures: `show` if given, else per class of FIGURE_CLASSES the material
     whose best error is the class median (a typical member). Returns [(material, why)]."""
@@ -226,7 +231,7 @@ def _choose(table: Table, show) -> list[tuple[str, str]]:
         unknown = [s for s in show if s not in table.classes]
         if unknown:
             raise DataError(f"--show: {', '.join(unknown)} not among the report's materials")
-        return [(s, "chosen with --show") for s in show]
+        return [(s, SHOWN) for s in show]
     out = []
     for c in FIGURE_CLASSES:
         mats = [m for m in table.materials if table.classes[m] == c and table.best_model(m)]

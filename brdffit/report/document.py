@@ -118,13 +118,19 @@ def _data_section(d: Doc, c: ReportContent) -> None:
         f"{timing['load']:.1f} at the start"
         + (" (above the CPU count: other jobs shared the machine)" if timing["load"] > (mach["usable_cpus"] or 1)
            else ""),
-        "fit config: " + prose.config_text(cfg)
-        + "".join(f"; {m}: {prose.config_text(k)}" for m, k in timing["model_configs"].items() if m in table.models)
+        "fit config: " + prose.config_text(cfg, four_d=bool(_four_d_pairs(table)))
+        + "".join(f"; {m} (on the isotropic sets): {prose.config_text(k)}" for m, k in timing["model_configs"].items()
+                  if m in table.models)
         + ("" if timing["new_fits"] else " (no new fits in this build: every fit was read from params.jsonl, "
            "written by an earlier build of this report)"),
         "sum of per-fit seconds recorded in params.jsonl: "
         f"{sum(as_float(r.get('seconds')) for r in table.records.values()):.0f} s (compilation included)",
     ])
+
+
+def _four_d_pairs(table: Table) -> list:
+    """The (material, model) fits made on the 4-D sets (their records' FitConfig says `anisotropic`)."""
+    return [k for k, r in table.records.items() if ((r.get("settings") or {}).get("config") or {}).get("anisotropic")]
 
 
 def _summary_section(d: Doc, c: ReportContent) -> None:
@@ -335,12 +341,18 @@ def _bound_text(rec: dict) -> str:
 def _materials_section(d: Doc, c: ReportContent) -> None:
     table = c.table
     d.h(2, "Selected materials: slices, lobes" + (", renders" if c.render_size else ""))
-    d.p("One material per class (" + ", ".join(FIGURE_CLASSES) + "); the best fits by Ngan error are drawn.")
+    from brdffit.report.build import SHOWN
+
+    if c.shown and all(why == SHOWN for _, why in c.shown):
+        d.p("The materials given with --show; the best fits by Ngan error are drawn.")
+    else:
+        d.p("One material per class (" + ", ".join(FIGURE_CLASSES) + "); the best fits by Ngan error are drawn.")
     for name, why in c.shown:
         info = c.per_material[name]
         d.h(3, f"{name} ({table.classes[name]})")
         fits = info["fits"]
-        line = f"Chosen as {why}. Best fits: " + ", ".join(f"{r['model']} {fmt(as_float(r['error']))}" for r in fits)
+        line = ("Given with --show." if why == SHOWN else f"Chosen as {why}.") + " Best fits: "
+        line += ", ".join(f"{r['model']} {fmt(as_float(r['error']))}" for r in fits)
         if info.get("delta_e"):
             line += "; mean ΔE2000 of the renders: " + ", ".join(
                 f"{r['model']} {de:.2f}" for r, de in zip(fits, info["delta_e"], strict=True))

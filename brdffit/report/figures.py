@@ -120,7 +120,7 @@ def sorted_errors(materials, errors: dict, models, sort_model: str, style, path)
     ax.set_xticks(x, order, rotation=90, fontsize=float(np.clip(260.0 / max(n, 1), 5.0, 9.0)))
     ax.set_ylabel("Ngan error E (docs/metric.md; log scale)")
     ax.set_xlabel(f"material, sorted by the {sort_model} error")
-    ax.set_title(f"Fitting error per material and model (sorted by {sort_model}, as in Ngan et al. 2005)")
+    ax.set_title(f"Fitting error per material and model\n(sorted by {sort_model}, as in Ngan et al. 2005)")
     ax.grid(alpha=0.3, which="both", axis="y")
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8.5, title="model (lowest median first)",
               title_fontsize=8.5)

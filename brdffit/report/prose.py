@@ -118,19 +118,34 @@ def conclusions(table, summ, hm, gain, pubcmp, pair=None, latercmp=()) -> list[s
 
 def recomputation_text(table) -> str:
     """How the standard-set errors of the tables compare with the `error` of each params.jsonl line."""
-    dev = [abs(table.ngan[k] / table.fit_error[k] - 1.0) for k in table.records
-           if np.isfinite(table.fit_error.get(k, np.nan)) and table.fit_error[k] > 0 and k in table.ngan]
-    same = [x for x in dev if x < 1e-6]
+    from brdffit.report.table import ISOTROPIC_SET
+
+    def other_set(k):  # fitted on the 4-D sets, scored on the isotropic one (an anisotropic model, isotropic data)
+        cfg = (table.records[k].get("settings") or {}).get("config") or {}
+        return bool(cfg.get("anisotropic")) and table.scoring_set.get(k[0], ISOTROPIC_SET) == ISOTROPIC_SET
+
+    keys = [k for k in table.records
+            if np.isfinite(table.fit_error.get(k, np.nan)) and table.fit_error[k] > 0 and k in table.ngan]
+    dev = {k: abs(table.ngan[k] / table.fit_error[k] - 1.0) for k in keys}
+    same = [k for k in keys if dev[k] < 1e-6]
+    moved = [k for k in keys if dev[k] >= 1e-6 and other_set(k)]
+    subset = [k for k in keys if dev[k] >= 1e-6 and not other_set(k)]
     text = ("Every error in the tables, figures and `errors.csv` is recomputed here from the fit's params on the "
-            "standard set. ")
-    if len(same) == len(dev):
+            "material's standard set. ")
+    if not moved and not subset:
         text += (f"It agrees with the `error` of every params.jsonl line (the fitter's own value) to "
-                 f"{max(dev, default=0.0):.1e} relative.")
-    else:
-        text += (f"For {len(same)} of {len(dev)} fits it agrees with the params.jsonl `error` to 1e-6; the other "
-                 f"{len(dev) - len(same)} were polished on a subsampled set (see the fit config below), where "
-                 f"params.jsonl holds the subset's value, up to {max(dev):.2%} away.")
-    return text
+                 f"{max(dev.values(), default=0.0):.1e} relative.")
+        return text
+    text += f"For {len(same)} of {len(keys)} fits it agrees with the params.jsonl `error` to 1e-6"
+    parts = []
+    if subset:
+        parts.append(f"{len(subset)} were polished on a subsampled set (see the fit config below), where params.jsonl "
+                     f"holds the subset's value, up to {max(dev[k] for k in subset):.2%} away")
+    if moved:
+        parts.append(f"{len(moved)} are anisotropic models' fits to isotropic materials, made on the 4-D sets "
+                     f"(params.jsonl holds that set's value) and scored on the isotropic standard set, up to "
+                     f"{max(dev[k] for k in moved):.2%} away")
+    return text + "; of the other " + str(len(moved) + len(subset)) + ", " + "; ".join(parts) + "."
 
 
 def channel_scale_text(table) -> str:
@@ -149,13 +164,25 @@ def channel_scale_text(table) -> str:
     return note
 
 
-def config_text(config) -> str:
+def config_text(config, four_d: bool = False) -> str:
+    """A FitConfig in words; `four_d` adds the resolutions of the 4-D sets (a report with anisotropic pairs)."""
     if config is None:
         return "–"
-    return (f"coarse stride {tuple(config.coarse_stride)}, full stride {tuple(config.full_stride)}, "
-            f"polish {'on' if config.polish else 'off'}, "
+    sets = f"coarse stride {tuple(config.coarse_stride)}, full stride {tuple(config.full_stride)}, "
+    if four_d:
+        sets = (f"isotropic sets: coarse stride {tuple(config.coarse_stride)}, full stride "
+                f"{tuple(config.full_stride)}; 4-D sets: coarse {_resolution(config.coarse_resolution)}, full "
+                f"{_resolution(config.full_resolution)}; ")
+    return (sets + f"polish {'on' if config.polish else 'off'}, "
             f"{_or_model(config.grid_points)} grid starts, {_or_model(config.n_starts)} LM runs, "
             f"max {config.max_steps} steps")
+
+
+def _resolution(res) -> str:
+    from brdffit.measure_aniso import RESOLUTIONS
+
+    dims = RESOLUTIONS[res] if isinstance(res, str) else tuple(res)
+    return (f"{res} " if isinstance(res, str) else "") + "(" + " × ".join(str(d) for d in dims) + " bins)"
 
 
 def _or_model(value) -> str:
