@@ -80,7 +80,8 @@ def test_anisotropy_table_figures_and_text(built):
     assert "in the planes along (φ = 0°) and across (φ = 90°) the tangent" in md
     assert "| set |" in md  # the all-errors table names each row's set
     assert "1 are anisotropic models' fits to isotropic materials" in md  # gold's ggx-aniso, in the recomputation note
-    assert "4-D sets: coarse (12 × 8 × 12 × 24 bins), full coarse (16 × 12 × 16 × 32 bins)" in md  # --quick's
+    assert ("4-D sets: coarse resolution (12 × 8 × 12 × 24 bins), full resolution “coarse” (16 × 12 × 16 × 32 bins)"
+            in md)  # --quick's
 
 
 def test_default_models_grow_the_anisotropic_ones_for_anisotropic_data():

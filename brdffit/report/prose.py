@@ -171,8 +171,8 @@ def config_text(config, four_d: bool = False) -> str:
     sets = f"coarse stride {tuple(config.coarse_stride)}, full stride {tuple(config.full_stride)}, "
     if four_d:
         sets = (f"isotropic sets: coarse stride {tuple(config.coarse_stride)}, full stride "
-                f"{tuple(config.full_stride)}; 4-D sets: coarse {_resolution(config.coarse_resolution)}, full "
-                f"{_resolution(config.full_resolution)}; ")
+                f"{tuple(config.full_stride)}; 4-D sets: coarse resolution {_resolution(config.coarse_resolution)}, "
+                f"full resolution {_resolution(config.full_resolution)}; ")
     return (sets + f"polish {'on' if config.polish else 'off'}, "
             f"{_or_model(config.grid_points)} grid starts, {_or_model(config.n_starts)} LM runs, "
             f"max {config.max_steps} steps")
@@ -182,7 +182,7 @@ def _resolution(res) -> str:
     from brdffit.measure_aniso import RESOLUTIONS
 
     dims = RESOLUTIONS[res] if isinstance(res, str) else tuple(res)
-    return (f"{res} " if isinstance(res, str) else "") + "(" + " × ".join(str(d) for d in dims) + " bins)"
+    return (f"“{res}” " if isinstance(res, str) else "") + "(" + " × ".join(str(d) for d in dims) + " bins)"
 
 
 def _or_model(value) -> str:
