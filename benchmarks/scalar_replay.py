@@ -12,10 +12,13 @@ arrays. This benchmark shows both sides of that cap.
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
+import sys
 import time
 
 import brdffit  # noqa: F401
-from brdffit.render import scalarize
+from brdffit.render import scalarize, scene
 from brdffit.render.presets import sphere_camera, sphere_scene
 from brdffit.render.scene import from_model
 from brdffit.render.trace import Renderer
@@ -25,18 +28,18 @@ MODELS = ("ggx", "disney", "microfacet:gtr:smith-correlated:schlick")
 
 def _time(model: str, replay: bool, size: int, spp: int, lighting: str):
     cap = scalarize.MAX_SCALAR_OPS
-    scalarize.MAX_SCALAR_OPS = 10**9 if replay else 0  # replay everything / nothing
+    scalarize.MAX_SCALAR_OPS = 10**9 if replay else 0  # replay everything / nothing (read when the pass traces)
     try:
         surface = from_model(model)
+        r = Renderer(sphere_scene(surface, lighting), sphere_camera(), size, size)
+        t0 = time.perf_counter()
+        r.render(1)
+        first = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        r.render(spp)
+        return surface._scalar_brdf, first, time.perf_counter() - t0
     finally:
         scalarize.MAX_SCALAR_OPS = cap
-    r = Renderer(sphere_scene(surface, lighting), sphere_camera(), size, size)
-    t0 = time.perf_counter()
-    r.render(1)
-    first = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    r.render(spp)
-    return surface._scalar_brdf, first, time.perf_counter() - t0
 
 
 def main() -> None:
@@ -45,19 +48,31 @@ def main() -> None:
     ap.add_argument("--spp", type=int, default=16)
     ap.add_argument("--lighting", default="studio")
     ap.add_argument("--model", action="append", help="models (default: ggx, disney, microfacet:gtr)")
+    ap.add_argument("--one", nargs=2, metavar=("MODEL", "REPLAY"), help=argparse.SUPPRESS)  # a child run
     args = ap.parse_args()
+    if args.one:  # one (model, path) in a fresh process: no compiled pass or scalarizability is cached
+        model, replay = args.one[0], args.one[1] == "1"
+        default = "scalar" if from_model(model)._scalar_brdf else "arrays"  # the cap as shipped
+        scene._scalarizable.cache_clear()
+        used, first, run = _time(model, replay, args.size, args.spp, args.lighting)
+        print(json.dumps({"used": "scalar" if used else "arrays", "first": first, "run": run, "default": default}))
+        return
     print(f"{args.size}² sphere, {args.lighting} lighting; first pass (1 spp, compilation included) and "
-          f"{args.spp} spp after it; MAX_SCALAR_OPS = {scalarize.MAX_SCALAR_OPS}")
+          f"{args.spp} spp after it, each (model, path) in a fresh process; MAX_SCALAR_OPS = "
+          f"{scalarize.MAX_SCALAR_OPS}")
     print(f"{'model':42s} {'path':7s} {'first s':>8s} {'spp s':>8s}")
     for model in args.model or MODELS:
         rows = {}
         for replay in (True, False):
-            used, first, run = _time(model, replay, args.size, args.spp, args.lighting)
-            rows[replay] = (first, run)
-            print(f"{model:42s} {'scalar' if used else 'arrays':7s} {first:8.2f} {run:8.2f}", flush=True)
-        (fs, rs), (fa, ra) = rows[True], rows[False]
-        default = "scalar" if from_model(model)._scalar_brdf else "arrays"
-        print(f"{'':42s} arrays/scalar: first {fa / fs:.2f}x, {args.spp} spp {ra / rs:.2f}x; default path: {default}")
+            cmd = [sys.executable, __file__, "--one", model, "1" if replay else "0", "--size", str(args.size),
+                   "--spp", str(args.spp), "--lighting", args.lighting]
+            out = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.strip().splitlines()[-1]
+            rows[replay] = json.loads(out)
+            r = rows[replay]
+            print(f"{model:42s} {r['used']:7s} {r['first']:8.2f} {r['run']:8.2f}", flush=True)
+        s, a = rows[True], rows[False]
+        print(f"{'':42s} arrays/scalar: first {a['first'] / s['first']:.2f}x, {args.spp} spp "
+              f"{a['run'] / s['run']:.2f}x; default path: {s['default']}")
 
 
 if __name__ == "__main__":
