@@ -41,7 +41,7 @@ import numpy as np
 from brdffit.errors import BrdffitError, DataError
 from brdffit.precision import enable_x64
 from brdffit.report.classes import FIGURE_CLASSES, material_class
-from brdffit.report.document import ReportContent, document
+from brdffit.report.document import SHOWN, ReportContent, document
 from brdffit.report.numbers import as_float
 from brdffit.report.scoring import evaluate
 from brdffit.report.table import (
@@ -219,9 +219,6 @@ def _e2_models(later: list) -> list[str]:
     """The models the report also fits with the E2 objective: those with a later published fit made with E2 or
     with an unstated metric."""
     return sorted({model for _, model, _, metric, _, _ in later if metric != "ngan"})
-
-
-SHOWN = "given with --show"  # why a material named by --show is drawn
 
 
 def _choose(table: Table, show) -> list[tuple[str, str]]:

@@ -23,6 +23,8 @@ from brdffit.report.table import (
     two_lobe_models,
 )
 
+SHOWN = "given with --show"  # why a material named by --show is drawn (`build._choose`)
+
 
 @dataclass(frozen=True)
 class ReportContent:
@@ -341,8 +343,6 @@ def _bound_text(rec: dict) -> str:
 def _materials_section(d: Doc, c: ReportContent) -> None:
     table = c.table
     d.h(2, "Selected materials: slices, lobes" + (", renders" if c.render_size else ""))
-    from brdffit.report.build import SHOWN
-
     if c.shown and all(why == SHOWN for _, why in c.shown):
         d.p("The materials given with --show; the best fits by Ngan error are drawn.")
     else:
