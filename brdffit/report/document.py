@@ -20,6 +20,7 @@ from brdffit.report.table import (
     class_medians,
     half_mirror_pairs,
     rank_key,
+    record_config,
     two_lobe_models,
 )
 
@@ -132,7 +133,7 @@ def _data_section(d: Doc, c: ReportContent) -> None:
 
 def _four_d_pairs(table: Table) -> list:
     """The (material, model) fits made on the 4-D sets (their records' FitConfig says `anisotropic`)."""
-    return [k for k, r in table.records.items() if ((r.get("settings") or {}).get("config") or {}).get("anisotropic")]
+    return [k for k, r in table.records.items() if record_config(r).get("anisotropic")]
 
 
 def _summary_section(d: Doc, c: ReportContent) -> None:

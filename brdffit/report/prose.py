@@ -118,11 +118,11 @@ def conclusions(table, summ, hm, gain, pubcmp, pair=None, latercmp=()) -> list[s
 
 def recomputation_text(table) -> str:
     """How the standard-set errors of the tables compare with the `error` of each params.jsonl line."""
-    from brdffit.report.table import ISOTROPIC_SET
+    from brdffit.report.table import ISOTROPIC_SET, record_config
 
     def other_set(k):  # fitted on the 4-D sets, scored on the isotropic one (an anisotropic model, isotropic data)
-        cfg = (table.records[k].get("settings") or {}).get("config") or {}
-        return bool(cfg.get("anisotropic")) and table.scoring_set.get(k[0], ISOTROPIC_SET) == ISOTROPIC_SET
+        four_d = bool(record_config(table.records[k]).get("anisotropic"))
+        return four_d and table.scoring_set.get(k[0], ISOTROPIC_SET) == ISOTROPIC_SET
 
     keys = [k for k in table.records
             if np.isfinite(table.fit_error.get(k, np.nan)) and table.fit_error[k] > 0 and k in table.ngan]

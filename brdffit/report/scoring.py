@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from brdffit.report.table import ANISOTROPIC_SET, ISOTROPIC_SET, Table
+from brdffit.report.table import ANISOTROPIC_SET, ISOTROPIC_SET, Table, record_config
 
 GB_SCALE = (1.0, 1.15, 1.66)  # MERL's per-channel factors of G and B relative to R (docs/formats.md)
 
@@ -79,7 +79,7 @@ def scored_on_standard_set(rec: dict, metric: str = "ngan", anisotropic: bool = 
     `anisotropic` the 4-D "standard" resolution — and carries both numbers."""
     from brdffit.measure_aniso import RESOLUTIONS
 
-    cfg = (rec.get("settings") or {}).get("config") or {}
+    cfg = record_config(rec)
     if anisotropic:
         res = cfg.get("full_resolution", "standard")
         standard = res == "standard" if isinstance(res, str) else list(res) == list(RESOLUTIONS["standard"])

@@ -16,6 +16,11 @@ from brdffit.report.numbers import as_float
 ISOTROPIC_SET, ANISOTROPIC_SET = "standard", "4-D standard"
 
 
+def record_config(rec: dict) -> dict:
+    """The FitConfig fields a params.jsonl record says it was fitted with (`settings.config`; {} if none)."""
+    return (rec.get("settings") or {}).get("config") or {}
+
+
 def half_mirror_pairs() -> tuple[tuple[str, str], ...]:
     """(half-vector model, mirror model) pairs, from the models' `counterparts` ("mirror")."""
     from brdffit.models import REGISTRY
