@@ -159,6 +159,32 @@ def test_low_e2_objective_refines_from_ngan_optimum():
     assert "minimised low-e2" in low["notes"]
 
 
+def test_low_e2_has_starts_of_its_own(nbrdf_dir, published_dir):
+    """The E2 stage's own starts (`engine.E2_STARTS`) reach the E2 basin of Löw's published fit where the
+    refinement from the Ngan optimum stays in another one: specular-white-phenolic, low-microfacet, whose Ngan
+    optimum has η at its bound of 100 and Löw's E2 fit η ≈ 1.43. On this subset our E2 is 0.0072 against the
+    published 0.0094; the refinement from the Ngan optimum alone (E2_STARTS = 0, as before) gave 0.0128 at η = 100
+    (measured; not re-run here, a second compilation of the fit)."""
+    from brdffit.data.published import load_published
+    from brdffit.data.sources import load_materials
+
+    cfg = FitConfig(full_stride=(1, 2, 4), coarse_stride=(2, 4, 8), metric="low-e2")
+    full, coarse = measurement_set(cfg.full_stride), measurement_set(cfg.coarse_stride)
+    mat = load_materials([str(nbrdf_dir / "specular-white-phenolic.h5")])[0]
+    data_f, data_c = np.asarray(mat.sample(full))[None], np.asarray(mat.sample(coarse))[None]
+    model = get_model("low-microfacet")
+
+    def e2(params):
+        f = model.eval(model.params_from(params), full.wi, full.wo)
+        return float(metrics.low_e2(f, jnp.asarray(data_f[0]), full))
+
+    published = load_published(published_dir).by_metric["low-e2"][("specular-white-phenolic", "low-microfacet")]
+    ours = fit_arrays("low-microfacet", data_c, data_f, coarse, full, cfg)[0]
+    assert published["eta"] < 5 and ours["params"]["eta"] < 5  # the published fit's basin, not η's bound
+    assert e2(ours["params"]) < 0.9 * e2(published)
+    np.testing.assert_allclose(ours["e2"], e2(ours["params"]), rtol=1e-10)
+
+
 # ------------------------------------------------------------------------------------------- sharding
 
 SHARD_SCRIPT = textwrap.dedent(

@@ -38,7 +38,7 @@ from brdffit.errors import FitError
 from brdffit.fit import channels
 from brdffit.fit import space as fs
 from brdffit.fit.direct import DirectProblem
-from brdffit.fit.log_residual import LogProblem, log_target, refine_e2
+from brdffit.fit.log_residual import LogProblem, LogTarget, log_target, refine_e2
 from brdffit.fit.solver import solver
 from brdffit.fit.varpro import Projection, Target, every_kth_bin, target
 from brdffit.measure import MeasurementSet, measurement_set
@@ -178,14 +178,60 @@ def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_ini
     return sol.value, proj.cost(sol.value, tg), sol.stats["num_steps"], ok, sol.state.descent_state.s_term
 
 
-def _refine_e2(proj, u, params, data, mset, config: FitConfig):
-    """Löw's E2 refinement of the Ngan-optimal (u, params) on the full set (brdffit.fit.log_residual); returns
-    (params, steps, converged). (A first LM on the coarse set, as the Ngan stage has, measured no faster: its
-    optimum is far enough from the full set's that the polish takes as many steps as from the Ngan optimum.)"""
+#: Löw E2 starts of the E2 stage's own besides the Ngan optimum (docs/fitting.md, "Löw E2 stage"): the best
+#: points of the start grid ranked by E2 (local minima first), each refined on the coarse set beside the Ngan one.
+E2_STARTS = 2
+
+
+def _every_kth_log_bin(lt: LogTarget, k: int) -> LogTarget:
+    """Every k-th bin of a LogTarget (as `every_kth_bin`; costs comparable only with each other)."""
+    return lt if k == 1 else LogTarget(lt.wi[::k], lt.wo[::k], lt.s2[::k], lt.cos_i[::k], lt.log_data[:, ::k])
+
+
+def _fit_e2(proj, space, grid, u, params, data_c, data_f, mset_c, mset_f, config: FitConfig):
+    """Löw's E2 fit after the Ngan fit (brdffit.fit.log_residual); returns (params, steps, converged).
+
+    The refinement from the Ngan optimum (u, params) on the full set is always made. E2 has minima the Ngan
+    optimum does not lead to (for metals: η near 2 where the Ngan optimum sits at η's bound), so the start grid is
+    also ranked by E2 on the grid bins (each point with its Ngan-projected albedos) and its best `E2_STARTS`
+    points (local minima first) and the Ngan optimum are refined on the coarse set. Only where one of those ends
+    lower than the Ngan optimum's there is a second full-set refinement, from it; the lower E2 of the two is
+    kept (so the result is never above the refinement from the Ngan optimum alone)."""
     lp = LogProblem(proj, albedo_names(proj.model))
-    z, n, conv = refine_e2(lp, lp.start(u, params), log_target(mset, data), config.ftol, config.xtol,
-                              config.max_steps)
-    return lp.params(z), n, conv
+    lt_c, lt_f = log_target(mset_c, data_c), log_target(mset_f, data_f)
+    z_ngan = lp.start(u, params)
+
+    def refine(z0, lt, ftol):
+        return refine_e2(lp, z0, lt, ftol, config.xtol, config.max_steps)
+
+    def cost(z, lt):
+        return jnp.sum(lp.residual(z, lt) ** 2)
+
+    z1, n1, ok1 = refine(z_ngan, lt_f, config.ftol)
+    if grid.shape[1] == 0 or E2_STARTS == 0:
+        return lp.params(z1), n1, ok1
+    g = jnp.asarray(grid)
+    tg_g = every_kth_bin(target(mset_c, data_c), space.grid_bins)
+    lt_g = _every_kth_log_bin(lt_c, space.grid_bins)
+    with coarse_tables(GRID_TABLE_DIVISOR):
+        zs = jax.lax.map(lambda u0: lp.start(u0, named_params(proj, u0, tg_g)), g)
+        costs = jax.lax.map(lambda z: cost(z, lt_g), zs)
+    costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
+    starts = zs[fs.start_order(costs, fs.grid_dims(space))[: min(E2_STARTS, g.shape[0])]]
+    starts = jnp.concatenate([z_ngan[None], starts])
+    with coarse_tables(COARSE_TABLE_DIVISOR):
+        zc, nc, _ = jax.lax.map(lambda z0: refine(z0, lt_c, config.coarse_ftol), starts)
+        cc = jax.lax.map(lambda z: cost(z, lt_c), zc)
+    cc = jnp.where(jnp.isfinite(cc), cc, jnp.inf)
+    best = jnp.argmin(cc)
+
+    def from_other(_):
+        z2, n2, ok2 = refine(zc[best], lt_f, config.ftol)
+        take = cost(z2, lt_f) < cost(z1, lt_f)
+        return jnp.where(take, z2, z1), n1 + n2, jnp.where(take, ok2, ok1)
+
+    z, n, ok = jax.lax.cond(best > 0, from_other, lambda _: (z1, n1, ok1), None)
+    return lp.params(z), n + jnp.sum(nc), ok
 
 
 def _one_fitter(model: Model, config: FitConfig):
@@ -223,7 +269,7 @@ def _one_fitter(model: Model, config: FitConfig):
                 conv = jnp.where(take, conv2, False)
         params = named_params(proj, u, tg_f)
         if config.metric == "low-e2":
-            params, n2, conv = _refine_e2(proj, u, params, data_f, mset_f, config)
+            params, n2, conv = _fit_e2(proj, space, grid, u, params, data_c, data_f, mset_c, mset_f, config)
             n = n + n2
         return u, n, conv, params
 
