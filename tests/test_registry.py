@@ -284,9 +284,10 @@ def test_throwaway_model_end_to_end(tmp_path):
         # fitted through the public entry point, to a synthetic target
         from brdffit.data.sources import load_materials
         from brdffit.fit import fit_material
+        from brdffit.report.build import quick_config
 
         mat = load_materials("synthetic:chalk")[0]
-        res = fit_material(mat, name, FitConfig(full_stride=(2, 4, 8), coarse_stride=(2, 8, 16)))
+        res = fit_material(mat, name, quick_config())  # the report below (quick) reuses this compiled fit
         assert np.isfinite(res.error) and res.model == name
         # rendered
         from brdffit.render.presets import sphere_camera, sphere_scene
