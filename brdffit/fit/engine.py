@@ -38,7 +38,7 @@ from brdffit.errors import FitError
 from brdffit.fit import channels
 from brdffit.fit import space as fs
 from brdffit.fit.direct import DirectProblem
-from brdffit.fit.log_residual import LogProblem, LogTarget, log_target, refine_e2
+from brdffit.fit.log_residual import LogProblem, every_kth_log_bin, log_target, refine_e2
 from brdffit.fit.solver import solver
 from brdffit.fit.varpro import Projection, Target, every_kth_bin, target
 from brdffit.measure import MeasurementSet, measurement_set
@@ -183,12 +183,7 @@ def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_ini
 E2_STARTS = 2
 
 
-def _every_kth_log_bin(lt: LogTarget, k: int) -> LogTarget:
-    """Every k-th bin of a LogTarget (as `every_kth_bin`; costs comparable only with each other)."""
-    return lt if k == 1 else LogTarget(lt.wi[::k], lt.wo[::k], lt.s2[::k], lt.cos_i[::k], lt.log_data[:, ::k])
-
-
-def _fit_e2(proj, space, grid, u, params, data_c, data_f, mset_c, mset_f, config: FitConfig):
+def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, mset_f, config: FitConfig):
     """Löw's E2 fit after the Ngan fit (brdffit.fit.log_residual); returns (params, steps, converged).
 
     The refinement from the Ngan optimum (u, params) on the full set is always made. E2 has minima the Ngan
@@ -196,7 +191,8 @@ def _fit_e2(proj, space, grid, u, params, data_c, data_f, mset_c, mset_f, config
     also ranked by E2 on the grid bins (each point with its Ngan-projected albedos) and its best `E2_STARTS`
     points (local minima first) and the Ngan optimum are refined on the coarse set. Only where one of those ends
     lower than the Ngan optimum's there is a second full-set refinement, from it; the lower E2 of the two is
-    kept (so the result is never above the refinement from the Ngan optimum alone)."""
+    kept (so the result is never above the refinement from the Ngan optimum alone). `tg_c` is the Ngan stage's
+    coarse target (for the grid points' albedos)."""
     lp = LogProblem(proj, albedo_names(proj.model))
     lt_c, lt_f = log_target(mset_c, data_c), log_target(mset_f, data_f)
     z_ngan = lp.start(u, params)
@@ -211,8 +207,8 @@ def _fit_e2(proj, space, grid, u, params, data_c, data_f, mset_c, mset_f, config
     if grid.shape[1] == 0 or E2_STARTS == 0:
         return lp.params(z1), n1, ok1
     g = jnp.asarray(grid)
-    tg_g = every_kth_bin(target(mset_c, data_c), space.grid_bins)
-    lt_g = _every_kth_log_bin(lt_c, space.grid_bins)
+    tg_g = every_kth_bin(tg_c, space.grid_bins)
+    lt_g = every_kth_log_bin(lt_c, space.grid_bins)
     with coarse_tables(GRID_TABLE_DIVISOR):
         zs = jax.lax.map(lambda u0: lp.start(u0, named_params(proj, u0, tg_g)), g)
         costs = jax.lax.map(lambda z: cost(z, lt_g), zs)
@@ -269,7 +265,7 @@ def _one_fitter(model: Model, config: FitConfig):
                 conv = jnp.where(take, conv2, False)
         params = named_params(proj, u, tg_f)
         if config.metric == "low-e2":
-            params, n2, conv = _fit_e2(proj, space, grid, u, params, data_c, data_f, mset_c, mset_f, config)
+            params, n2, conv = _fit_e2(proj, space, grid, u, params, tg_c, data_c, data_f, mset_c, mset_f, config)
             n = n + n2
         return u, n, conv, params
 

@@ -56,6 +56,14 @@ def log_target(mset: MeasurementSet, data) -> LogTarget:
     return LogTarget(mset.wi, mset.wo, w / (3.0 * jnp.sum(w)), mset.cos_i, jnp.log1p(d * mset.cos_i[:, None]).T)
 
 
+def every_kth_log_bin(lt: LogTarget, k: int) -> LogTarget:
+    """Every k-th bin of `lt` (as `brdffit.fit.varpro.every_kth_bin` for a `Target`): a cheaper estimate of the
+    cost, e.g. to rank a grid of starts; the weights are not renormalised, so costs compare only with each other."""
+    if k == 1:
+        return lt
+    return LogTarget(lt.wi[::k], lt.wo[::k], lt.s2[::k], lt.cos_i[::k], lt.log_data[:, ::k])
+
+
 class LogProblem:
     """The E2 problem of a fitter problem (`Projection` or `DirectProblem`) in z = (u (p), y (K·3, albedo-major,
     channel-minor)); `params(z)` gives the named params. Pure and traceable."""
