@@ -10,7 +10,9 @@ separately, from the same pieces, on materials of the embedded synthetic bank:
 
 Each stage is run once to compile and once timed; the table prints per model the median seconds of each
 stage, the median LM steps (coarse: summed over the starts), and the compile seconds of the first material.
-The stage sum is close to, not equal to, `fit_sampled`'s time (one program fuses across stages). Usage:
+The stage sum is close to, not equal to, `fit_sampled`'s time (one program fuses across stages). A
+channel-separable model (SGD) is profiled as the engine fits it: its one-channel model, once per channel, the
+three summed per material. Usage:
 
     python benchmarks/fit_profile.py [--materials N] [--full-stride 1,1,1] [--coarse-stride 1,3,6] [MODEL ...]
 """
@@ -40,11 +42,16 @@ def profile_model(name: str, data, config):
     from brdffit import metrics
     from brdffit.fit import engine
     from brdffit.fit import space as fs
+    from brdffit.fit.channels import channel_model, split_channels
     from brdffit.fit.varpro import every_kth_bin, target
     from brdffit.measure import measurement_set
     from brdffit.models import get_model
+    from brdffit.terms.ndf_after_ngan import coarse_tables
 
     model = get_model(name)
+    separable = fs.fit_space(model).separable
+    if separable:  # as the engine fits it: the one-channel model, once per channel (brdffit.fit.channels)
+        model = channel_model(model)
     proj = engine.projection(model)
     space = fs.fit_space(model)
     grid = jnp.asarray(engine.start_grid(space, config))
@@ -54,14 +61,17 @@ def profile_model(name: str, data, config):
     @jax.jit
     def grid_stage(dc):
         tg = every_kth_bin(target(mc, dc), space.grid_bins)
-        costs = jax.lax.map(lambda u: proj.cost(u, tg), grid)
+        with coarse_tables(engine.GRID_TABLE_DIVISOR):  # as the engine (a no-op but for a tabulated Λ)
+            costs = jax.lax.map(lambda u: proj.cost(u, tg), grid)
         costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
-        return grid[fs.start_order(costs, len(space.params))[:n_starts]]
+        return grid[fs.start_order(costs, fs.grid_dims(space))[:n_starts]]
 
     @jax.jit
     def coarse_stage(dc, starts):
         tg = target(mc, dc)
-        us, cs, steps, _, ss = jax.lax.map(lambda u0: engine._solve(proj, u0, tg, config, config.coarse_ftol), starts)
+        with coarse_tables(engine.COARSE_TABLE_DIVISOR):
+            us, cs, steps, _, ss = jax.lax.map(
+                lambda u0: engine._solve(proj, u0, tg, config, config.coarse_ftol), starts)
         best = jnp.argmin(jnp.where(jnp.isfinite(cs), cs, jnp.inf))
         return us[best], ss[best], jnp.sum(steps)
 
@@ -84,9 +94,15 @@ def profile_model(name: str, data, config):
         return dict(grid=t_grid, coarse=t_coarse, polish=t_polish, score=t_score,
                     coarse_steps=int(n_c), polish_steps=int(n_p), error=float(err))
 
+    def run_material(dc, df):
+        if not separable:
+            return run(dc, df)
+        per = [run(c, f) for c, f in zip(split_channels(dc), split_channels(df), strict=True)]
+        return {k: sum(r[k] for r in per) for k in per[0]}  # the three channel fits (error: their sum, unused)
+
     data = [(jnp.asarray(dc), jnp.asarray(df)) for dc, df in data]
-    first = run(*data[0])  # compiles every stage
-    rows = [run(dc, df) for dc, df in data]
+    first = run_material(*data[0])  # compiles every stage
+    rows = [run_material(dc, df) for dc, df in data]
     stages = ("grid", "coarse", "polish", "score")
     compile_s = sum(first[k] for k in stages) - sum(rows[0][k] for k in stages)
     return rows, compile_s

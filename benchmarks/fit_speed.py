@@ -8,8 +8,9 @@ set, `measurement_set(1)`, ~910k bins; `--quick`: stride (1, 2, 2)) to the same 
   full set), one material per call; its time covers everything `fit_sampled` does, including its final
   recomputation of the Ngan error through the model's eval.
 * scipy ("the obvious alternative"): `least_squares(method="trf")` on the full parameter vector
-  x = (kd RGB, ks RGB, shape params) in the model's own units, with the model's bounds (kd, ks >= 0, shape
-  params in [lower, upper]), scipy's default tolerances, on the full set. Residuals are the ones brdffit
+  x = (kd RGB, ks RGB, shape params; an RGB shape param, as SGD's, three entries) in the model's own units, with
+  the model's bounds (kd, ks >= 0, shape params in [lower, upper]), scipy's default tolerances, on the full
+  set. Residuals are the ones brdffit
   projects: r = s·(f_p − f) with s = √(w cos²θi / 3W) / RMS(data) from brdffit's `varpro.target`, so
   ||r||² = E² / RMS(data)² (the docs/metric.md residual, up to one constant per material); f_p is built from
   brdffit's own `Projection.values`. The start is the one brdffit's grid picks: the best
@@ -100,11 +101,15 @@ class ScipyFit:
         if tuple(p.name for p in space.params) != shape_names:
             raise SystemExit(f"{model_name}: the fitter uses a reparametrised space; not supported here")
         self.names = albedo_names(model)
-        k, d = len(self.names), len(shape_names)
+        k = len(self.names)
         self.k = k
         self.shape_names = shape_names
-        self.lower = np.array([0.0] * (3 * k) + [p.lower for p in model.shape_params])
-        self.upper = np.array([np.inf] * (3 * k) + [p.upper for p in model.shape_params])
+        # an RGB shape param (SGD's per-channel shapes) is three entries of x, one per channel
+        self.sizes = sizes = [3 if p.rgb else 1 for p in model.shape_params]
+        self.offsets = offsets = [3 * k + sum(sizes[:i]) for i in range(len(sizes))]
+        per_entry = [p for p, n in zip(model.shape_params, sizes, strict=True) for _ in range(n)]
+        self.lower = np.array([0.0] * (3 * k) + [p.lower for p in per_entry])
+        self.upper = np.array([np.inf] * (3 * k) + [p.upper for p in per_entry])
         grid = jnp.asarray(start_grid(space, config))
         proj = projection(model)
 
@@ -114,16 +119,15 @@ class ScipyFit:
             costs = jnp.where(jnp.isfinite(costs), costs, jnp.inf)
             u0 = grid[jnp.argmin(costs)]
             p = named_params(proj, u0, tg_f)  # shape params at u0 and the closed-form albedos on the full set
-            x0 = jnp.concatenate([p[n] for n in self.names] + [jnp.reshape(p[n], (1,)) for n in shape_names])
+            x0 = jnp.concatenate([p[n] for n in self.names] + [jnp.reshape(p[n], (-1,)) for n in shape_names])
             return x0, tg_f, proj.cost(u0, tg_f)
 
         def residual(x, tg):
             albedo = jnp.reshape(x[: 3 * k], (k, 3))  # (K, 3): kd, then one per lobe
-            shape = {n: x[3 * k + i] for i, n in enumerate(shape_names)}
+            shape = {n: x[o : o + z] if z == 3 else x[o] for n, o, z in zip(shape_names, offsets, sizes, strict=True)}
             f = proj.values(shape, albedo, tg.wi, tg.wo)
             return (jnp.sqrt(tg.s2)[:, None] * (f - tg.data.T)).ravel()
 
-        del d
         self.start = jax.jit(start)
         self.residual = jax.jit(residual)
         self.jacobian = jax.jit(jax.jacfwd(residual))
@@ -151,8 +155,8 @@ class ScipyFit:
         out = {}
         for i, n in enumerate(self.names):
             out[n] = [float(v) for v in x[3 * i : 3 * i + 3]]
-        for i, n in enumerate(self.shape_names):
-            out[n] = float(x[3 * self.k + i])
+        for n, o, z in zip(self.shape_names, self.offsets, self.sizes, strict=True):
+            out[n] = [float(v) for v in x[o : o + z]] if z == 3 else float(x[o])
         return out
 
     def error(self, named, data_f, mset_f):
@@ -171,9 +175,11 @@ class ScipyFit:
         lo, hi = self.lower[3 * self.k :], self.upper[3 * self.k :]
         xs = x[3 * self.k :]
         span = hi - lo
+        labels = [f"{n}[{'rgb'[c]}]" if z == 3 else n
+                  for n, z in zip(self.shape_names, self.sizes, strict=True) for c in range(z)]
         return [
             n
-            for n, v, a, b, w in zip(self.shape_names, xs, lo, hi, span, strict=True)
+            for n, v, a, b, w in zip(labels, xs, lo, hi, span, strict=True)
             if v - a < 1e-6 * w or b - v < 1e-6 * w
         ]
 
