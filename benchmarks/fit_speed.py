@@ -92,6 +92,7 @@ class ScipyFit:
         import jax.numpy as jnp
 
         from brdffit.fit import albedo_names, fit_space, named_params, projection, start_grid
+        from brdffit.fit.space import coordinate_names
         from brdffit.fit.varpro import target
         from brdffit.models import get_model
 
@@ -110,6 +111,7 @@ class ScipyFit:
         per_entry = [p for p, n in zip(model.shape_params, sizes, strict=True) for _ in range(n)]
         self.lower = np.array([0.0] * (3 * k) + [p.lower for p in per_entry])
         self.upper = np.array([np.inf] * (3 * k) + [p.upper for p in per_entry])
+        self.labels = coordinate_names(space)  # 'alpha', or 'alpha[r]' ... per entry of an RGB shape param
         grid = jnp.asarray(start_grid(space, config))
         proj = projection(model)
 
@@ -175,11 +177,9 @@ class ScipyFit:
         lo, hi = self.lower[3 * self.k :], self.upper[3 * self.k :]
         xs = x[3 * self.k :]
         span = hi - lo
-        labels = [f"{n}[{'rgb'[c]}]" if z == 3 else n
-                  for n, z in zip(self.shape_names, self.sizes, strict=True) for c in range(z)]
         return [
             n
-            for n, v, a, b, w in zip(labels, xs, lo, hi, span, strict=True)
+            for n, v, a, b, w in zip(self.labels, xs, lo, hi, span, strict=True)
             if v - a < 1e-6 * w or b - v < 1e-6 * w
         ]
 
