@@ -34,6 +34,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from brdffit.errors import BrdffitError
+from brdffit.render import fastmath
 from brdffit.render.vec import V
 
 F32 = jnp.float32
@@ -110,9 +111,9 @@ class Environment:
 
     def _uv(self, w: V):
         m = self._to_map(w)
-        u = jnp.arctan2(m.x, -m.z) * F32(0.5 / np.pi)
+        u = fastmath.atan2(m.x, -m.z) * F32(0.5 / np.pi)
         u = u - jnp.floor(u)
-        v = jnp.arccos(jnp.clip(m.y, -1.0, 1.0)) * F32(1.0 / np.pi)
+        v = fastmath.atan2(jnp.sqrt(m.x * m.x + m.z * m.z), m.y) * F32(1.0 / np.pi)  # θ = arccos(m.y) for unit m
         return u, v
 
     def _cell(self, u, v):
@@ -134,11 +135,10 @@ class Environment:
             c = self.image[0, 0]
             z = jnp.zeros_like(w.x)
             return V(F32(c[0]) + z, F32(c[1]) + z, F32(c[2]) + z)
-        img = (tables or self._tables)[0]
-        W1 = self.width + 1
+        img = (tables or self._tables)[0].reshape(self.height, self.width + 1, 3)
         i, j, fx, fy = self._cell(*self._uv(w))
-        k = i * W1 + j
-        a, b, c, d = img[k], img[k + 1], img[k + W1], img[k + W1 + 1]  # one RGB row gather per vertex
+        quad = _window(img, i, j)  # (..., 2, 2, 3): the cell's four vertices
+        a, b, c, d = quad[..., 0, 0, :], quad[..., 0, 1, :], quad[..., 1, 0, :], quad[..., 1, 1, :]
         top = a + (b - a) * fx[..., None]
         bot = c + (d - c) * fx[..., None]
         return V.of(top + (bot - top) * fy[..., None])
@@ -166,18 +166,30 @@ class Environment:
         b = jnp.clip((u1 - c0) / jnp.maximum(cond[k] - c0, 1e-30), 0.0, 1.0)
         u = (j.astype(F32) + 0.5 + b) / W
         t = F32(np.pi / (H - 1))
-        cos0 = jnp.cos(i.astype(F32) * t)
-        cos1 = jnp.cos((i + 1).astype(F32) * t)
+        cos0 = fastmath.cos(i.astype(F32) * t)
+        cos1 = fastmath.cos((i + 1).astype(F32) * t)
         cz = cos0 + (cos1 - cos0) * a
         sz = jnp.sqrt(jnp.maximum(0.0, 1.0 - cz * cz))
-        phi = F32(2.0 * np.pi) * u
-        return self._to_world(V(jnp.sin(phi) * sz, cz, -jnp.cos(phi) * sz))
+        sin_phi, cos_phi = fastmath.sincos_turns(u)  # φ = 2πu
+        return self._to_world(V(sin_phi * sz, cz, -cos_phi * sz))
 
     def light_pdf(self, w: V, tables=None):
         """Solid-angle density of `sample_light` at the world direction w."""
         dens = (tables or self._tables)[1]
         i, j, _, _ = self._cell(*self._uv(w))
-        return dens[i * self.width + j]
+        return dens.at[i * self.width + j].get(mode="promise_in_bounds")
+
+
+def _window(img, i, j):
+    """img[i : i + 2, j : j + 2] (..., 2, 2, 3) for index arrays i, j (in bounds) as one gather: one fused copy of
+    the computation of (i, j) per lookup, where four gathers of one vertex each got four (XLA fuses the index
+    computation into every gather that reads it)."""
+    idx = jnp.stack([jnp.asarray(i, jnp.int32), jnp.asarray(j, jnp.int32)], axis=-1)
+    b = idx.ndim - 1
+    dims = jax.lax.GatherDimensionNumbers(offset_dims=(b, b + 1, b + 2), collapsed_slice_dims=(),
+                                          start_index_map=(0, 1))
+    return jax.lax.gather(img, idx, dims, slice_sizes=(2, 2, img.shape[2]),
+                          mode=jax.lax.GatherScatterMode.PROMISE_IN_BOUNDS)
 
 
 def _build_tables(img: np.ndarray) -> tuple:
@@ -202,14 +214,17 @@ def _build_tables(img: np.ndarray) -> tuple:
 
 def _count_le(table, start, n: int, u):
     """The number of entries ≤ u among table[start : start + n] (ascending): a branchless binary search (one
-    gather per halving, elementwise under vmap), clipped to n − 1."""
-    pos = jnp.zeros_like(jnp.asarray(start, jnp.int32))
-    step = 1 << (max(n, 1).bit_length() - 1)
-    while step:
-        probe = pos + step
-        ok = (probe <= n) & (table[start + jnp.minimum(probe, n) - 1] <= u)
-        pos = jnp.where(ok, probe, pos)
-        step >>= 1
+    gather per halving, elementwise under vmap), clipped to n − 1. The halvings are a `fori_loop`, so that u
+    and start are materialised once: unrolled, XLA fuses each halving's gather with a fresh copy of the
+    computation of u (a sample number's whole hash chain, measured: a third of a render's time)."""
+    steps = max(n, 1).bit_length()
+
+    def halve(k, pos):
+        probe = pos + jnp.left_shift(1, steps - 1 - k)
+        ok = (probe <= n) & (table.at[start + jnp.minimum(probe, n) - 1].get(mode="promise_in_bounds") <= u)
+        return jnp.where(ok, probe, pos)
+
+    pos = jax.lax.fori_loop(0, steps, halve, jnp.zeros(jnp.broadcast_shapes(jnp.shape(start), jnp.shape(u)), jnp.int32))
     return jnp.minimum(pos, n - 1)
 
 

@@ -17,7 +17,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from brdffit.render import vec
+from brdffit.render import fastmath, vec
 from brdffit.render.vec import V
 
 F32 = jnp.float32
@@ -52,8 +52,8 @@ def uniform(k, stream):
 def sample_cosine(u1, u2) -> V:
     """Cosine-weighted direction in the local hemisphere (Malley): r = √u1, φ = 2π u2."""
     r = jnp.sqrt(u1)
-    phi = 2.0 * jnp.pi * u2
-    return V(r * jnp.cos(phi), r * jnp.sin(phi), jnp.sqrt(jnp.maximum(0.0, 1.0 - u1)))
+    sin_phi, cos_phi = fastmath.sincos_turns(u2)
+    return V(r * cos_phi, r * sin_phi, jnp.sqrt(jnp.maximum(0.0, 1.0 - u1)))
 
 
 def pdf_cosine(wi: V):
@@ -95,9 +95,9 @@ def sample_ggx_vndf_normal(wo: V, alpha, u1, u2, alpha_y=None) -> V:
     t1 = V(jnp.where(pos, -vh.y * inv, 1.0), jnp.where(pos, vh.x * inv, 0.0), jnp.zeros_like(inv))
     t2 = vec.cross(vh, t1)
     r = jnp.sqrt(u1)
-    phi = 2.0 * jnp.pi * u2
-    p1 = r * jnp.cos(phi)
-    p2 = r * jnp.sin(phi)
+    sin_phi, cos_phi = fastmath.sincos_turns(u2)  # φ = 2π u2
+    p1 = r * cos_phi
+    p2 = r * sin_phi
     s = 0.5 * (1.0 + vh.z)
     p2 = (1.0 - s) * jnp.sqrt(jnp.maximum(0.0, 1.0 - p1 * p1)) + s * p2
     nh = t1 * p1 + t2 * p2 + vh * jnp.sqrt(jnp.maximum(0.0, 1.0 - p1 * p1 - p2 * p2))
