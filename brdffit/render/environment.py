@@ -135,13 +135,32 @@ class Environment:
             c = self.image[0, 0]
             z = jnp.zeros_like(w.x)
             return V(F32(c[0]) + z, F32(c[1]) + z, F32(c[2]) + z)
-        img = (tables or self._tables)[0].reshape(self.height, self.width + 1, 3)
+        return self._lookup(w, tables or self._tables, False)[0]
+
+    def radiance_and_pdf(self, w: V, tables=None):
+        """(`radiance`, `light_pdf`) at w, sharing the computation of w's cell."""
+        return self._lookup(w, tables or self._tables, True)
+
+    def _lookup(self, w: V, tables, with_pdf: bool):
+        """The bilinear radiance at w and (with_pdf) the light-sampling density of its cell. The four vertices are
+        read in a `fori_loop`, so that w's cell is computed once and read by each vertex's gather (XLA fuses an
+        index computation into every gather that reads it; a loop's operands are materialised): measured 1.9x
+        faster per render sample with `fastmath` than four fused gathers (docs/rendering.md, "Speed")."""
+        img = tables[0].reshape(self.height, self.width + 1, 3)
+        dens = tables[1]
         i, j, fx, fy = self._cell(*self._uv(w))
-        quad = _window(img, i, j)  # (..., 2, 2, 3): the cell's four vertices
-        a, b, c, d = quad[..., 0, 0, :], quad[..., 0, 1, :], quad[..., 1, 0, :], quad[..., 1, 1, :]
-        top = a + (b - a) * fx[..., None]
-        bot = c + (d - c) * fx[..., None]
-        return V.of(top + (bot - top) * fy[..., None])
+
+        def vertex(k, acc):
+            rgb, pdf = acc
+            di, dj = k // 2, k % 2
+            wk = jnp.where(dj == 1, fx, 1.0 - fx) * jnp.where(di == 1, fy, 1.0 - fy)
+            rgb = rgb + wk[..., None] * img.at[i + di, j + dj].get(mode="promise_in_bounds")
+            if with_pdf:  # the cell's density, read once (k = 0) inside the loop
+                pdf = pdf + jnp.where(k == 0, dens.at[i * self.width + j].get(mode="promise_in_bounds"), 0.0)
+            return rgb, pdf
+
+        rgb, pdf = jax.lax.fori_loop(0, 4, vertex, (jnp.zeros(i.shape + (3,), F32), jnp.zeros(i.shape, F32)))
+        return V.of(rgb), pdf
 
     def radiance_array(self, w):
         """Radiance (..., 3) for world directions (..., 3)."""
@@ -178,18 +197,6 @@ class Environment:
         dens = (tables or self._tables)[1]
         i, j, _, _ = self._cell(*self._uv(w))
         return dens.at[i * self.width + j].get(mode="promise_in_bounds")
-
-
-def _window(img, i, j):
-    """img[i : i + 2, j : j + 2] (..., 2, 2, 3) for index arrays i, j (in bounds) as one gather: one fused copy of
-    the computation of (i, j) per lookup, where four gathers of one vertex each got four (XLA fuses the index
-    computation into every gather that reads it)."""
-    idx = jnp.stack([jnp.asarray(i, jnp.int32), jnp.asarray(j, jnp.int32)], axis=-1)
-    b = idx.ndim - 1
-    dims = jax.lax.GatherDimensionNumbers(offset_dims=(b, b + 1, b + 2), collapsed_slice_dims=(),
-                                          start_index_map=(0, 1))
-    return jax.lax.gather(img, idx, dims, slice_sizes=(2, 2, img.shape[2]),
-                          mode=jax.lax.GatherScatterMode.PROMISE_IN_BOUNDS)
 
 
 def _build_tables(img: np.ndarray) -> tuple:

@@ -147,13 +147,16 @@ class Renderer:
                 ww.append(env.sample_light(u[4], u[5], edyn))
                 wl.append(vec.to_local(ww[-1], fr))
             wl, ww = barrier((wl, ww))
+            # each direction's radiance and (a map that samples light) its light-sampling density, in one lookup
+            looks = [env.radiance_and_pdf(wwi, edyn) if self._env_light else (env.radiance(wwi, edyn), None)
+                     for wwi in ww]
             pdfs = [[smp.pdf_cosine(wli), smp.pdf_ggx_vndf(wli, wo_l, alpha, alpha_y)]
-                    + ([env.light_pdf(wwi, edyn)] if self._env_light else []) for wli, wwi in zip(wl, ww, strict=True)]
+                    + ([pl] if self._env_light else []) for wli, (_, pl) in zip(wl, looks, strict=True)]
             mis = barrier(smp.mis_weights(pdfs, self.settings.mis))
             for i, (wwi, wli) in enumerate(zip(ww, wl, strict=True)):
                 pii = pdfs[i][i]
                 scale = jnp.where(pii > 0, mis[i] / jnp.where(pii > 0, pii, 1.0), 0.0)
-                entries.append((wwi, wli, scale, env.radiance(wwi, edyn), F32(np.inf)))
+                entries.append((wwi, wli, scale, looks[i][0], F32(np.inf)))
         if not entries:
             return vec.ZERO
         # scalar factors (weight · visibility · cosθi) and BRDF values, materialised once (`vec.barrier`)
