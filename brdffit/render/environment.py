@@ -144,8 +144,8 @@ class Environment:
     def _lookup(self, w: V, tables, with_pdf: bool):
         """The bilinear radiance at w and (with_pdf) the light-sampling density of its cell. The four vertices are
         read in a `fori_loop`, so that w's cell is computed once and read by each vertex's gather (XLA fuses an
-        index computation into every gather that reads it; a loop's operands are materialised): measured 1.9x
-        faster per render sample with `fastmath` than four fused gathers (docs/rendering.md, "Speed")."""
+        index computation into every gather that reads it; a loop's operands are materialised; docs/rendering.md,
+        "Speed of the compiled pass")."""
         img = tables[0].reshape(self.height, self.width + 1, 3)
         dens = tables[1]
         i, j, fx, fy = self._cell(*self._uv(w))

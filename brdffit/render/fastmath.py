@@ -4,7 +4,7 @@ XLA's CPU backend evaluates `sin`, `cos`, `atan2` and `acos` per element through
 the 2-core machine: 13 ns per element for atan2, 12 for acos, 5 for sin, against 0.5 for exp and 0.4 for a
 divide), and duplicates them into every fusion that reads them; a render sample takes about a dozen. These are
 the same functions as straight-line polynomials that XLA vectorises and can duplicate at no cost
-(docs/rendering.md, "Speed").
+(docs/rendering.md, "Speed of the compiled pass").
 
 Source: S. L. Moshier, *Methods and Programs for Mathematical Functions* (Prentice-Hall 1989) and its Cephes
 library's single-precision `sinf`, `cosf` and `atanf`: minimax polynomials on [−π/4, π/4] for sine and cosine,
