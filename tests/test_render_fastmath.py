@@ -25,7 +25,7 @@ def test_sincos_turns_is_within_two_ulps():
                                atol=3 * ULP1)
 
 
-def test_atan2_and_acos_are_within_three_ulps_of_pi():
+def test_atan2_is_within_three_ulps_of_pi():
     rng = np.random.default_rng(1)
     y, x = rng.normal(size=(2, 100_000)).astype(np.float32)
     y[:4], x[:4] = 0.0, [1.0, -1.0, 0.0, 2.0]  # the axes and the origin
@@ -33,10 +33,11 @@ def test_atan2_and_acos_are_within_three_ulps_of_pi():
     x[8:12] = y[8:12] = [1.0, -1.0, 1e-30, 7.0]  # the diagonals
     got = np.asarray(jax.jit(fm.atan2)(y, x), np.float64)
     assert np.abs(got - np.arctan2(y.astype(np.float64), x.astype(np.float64))).max() < 3 * np.pi * ULP1
+    # the map's polar angle θ = atan2(√(x² + z²), y), as `Environment._uv` takes it: arccos(y) for unit vectors
     u = np.linspace(-1, 1, 100_001).astype(np.float32)
-    got = np.asarray(jax.jit(fm.acos)(u), np.float64)
+    got = np.asarray(jax.jit(fm.atan2)(np.sqrt(np.maximum(0, 1 - u.astype(np.float64) ** 2)).astype(np.float32), u),
+                     np.float64)
     assert np.abs(got - np.arccos(u.astype(np.float64))).max() < 3 * np.pi * ULP1
-    assert float(fm.acos(jnp.float32(1.5))) == 0.0  # clipped to [−1, 1]
 
 
 def test_the_cell_search_is_numpys_searchsorted():

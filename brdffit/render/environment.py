@@ -155,7 +155,7 @@ class Environment:
             di, dj = k // 2, k % 2
             wk = jnp.where(dj == 1, fx, 1.0 - fx) * jnp.where(di == 1, fy, 1.0 - fy)
             rgb = rgb + wk[..., None] * img.at[i + di, j + dj].get(mode="promise_in_bounds")
-            if with_pdf:  # the cell's density, read once (k = 0) inside the loop
+            if with_pdf:  # the cell's density, gathered in the loop too (its cell is materialised), kept at k = 0
                 pdf = pdf + jnp.where(k == 0, dens.at[i * self.width + j].get(mode="promise_in_bounds"), 0.0)
             return rgb, pdf
 

@@ -3,7 +3,8 @@
 XLA's CPU backend evaluates `sin`, `cos`, `atan2` and `acos` per element through scalar library calls (measured on
 the 2-core machine: 13 ns per element for atan2, 12 for acos, 5 for sin, against 0.5 for exp and 0.4 for a
 divide), and duplicates them into every fusion that reads them; a render sample takes about a dozen. These are
-the same functions as straight-line polynomials that XLA vectorises and can duplicate at no cost
+the same functions as straight-line polynomials that XLA vectorises and can duplicate at no cost (an arc
+cosine is `atan2(√(x² + z²), y)`, as `Environment._uv` takes it)
 (docs/rendering.md, "Speed of the compiled pass").
 
 Source: S. L. Moshier, *Methods and Programs for Mathematical Functions* (Prentice-Hall 1989) and its Cephes
@@ -76,8 +77,3 @@ def atan2(y, x):
     r = jnp.where(x < 0, F32(np.pi) - r, r)
     return jnp.where(y < 0, -r, r)
 
-
-def acos(x):
-    """arccos x for x in [−1, 1] (clipped): atan2(√(1 − x²), x)."""
-    x = jnp.clip(jnp.asarray(x, F32), -1.0, 1.0)
-    return atan2(jnp.sqrt(jnp.maximum(F32(0.0), (F32(1.0) - x) * (F32(1.0) + x))), x)

@@ -232,8 +232,8 @@ class Renderer:
         env = self._env
         if env is not None and self._env_light:
             w = env.sample_light(u[4], u[5], dyn[1])
-            pl = env.light_pdf(w, dyn[1])
-            entries.append((w, jnp.where(pl > 0, 1.0 / jnp.where(pl > 0, pl, 1.0), 0.0), env.radiance(w, dyn[1]),
+            rgb, pl = env.radiance_and_pdf(w, dyn[1])
+            entries.append((w, jnp.where(pl > 0, 1.0 / jnp.where(pl > 0, pl, 1.0), 0.0), rgb,
                             None, pl))
         total = vec.ZERO
         for w, sw, rgb, lp, pl in entries:
