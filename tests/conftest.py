@@ -33,6 +33,9 @@ def _legacy_cpu_runtime() -> None:
 
 
 _legacy_cpu_runtime()  # before jax is imported (XLA reads XLA_FLAGS when the CPU client starts)
+# the command line keeps compiled programs in ~/.cache (brdffit.compile_cache); the suite writes nothing there
+# (tests/test_compile_cache.py gives the cache a directory of its own)
+os.environ["BRDFFIT_COMPILE_CACHE"] = "off"
 
 import brdffit  # noqa: E402
 

@@ -22,6 +22,7 @@ import os
 import sys
 import traceback
 
+from brdffit import compile_cache
 from brdffit._version import __version__
 from brdffit.errors import BrdffitError
 from brdffit.precision import enable_x64
@@ -116,6 +117,7 @@ def main(argv=None) -> int:
     debug, argv = _debug_requested(argv)
     verb = next((a for a in argv if not a.startswith("-")), None)
     enable_x64()  # fitting, metrics and reports run in float64 (brdffit.precision)
+    compile_cache.enable()  # compiled programs are kept on disk: a second run skips compilation
     try:
         args = build_parser(verb).parse_args(argv)
         return int(args._run(args) or 0)

@@ -1,0 +1,51 @@
+"""The command line's persistent compilation cache (brdffit.compile_cache, docs/cli.md "Compilation cache"):
+a second run loads the fit program from disk instead of compiling it, with the same results; `off` writes
+nothing; an unusable directory is no error."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+# one run of the command line in a fresh process, then how many programs it loaded from the cache
+_RUN = (
+    "import sys; from brdffit import compile_cache; from brdffit.cli import main; "
+    "rc = main(sys.argv[1:]); print('CACHE-HITS', compile_cache.hits()); sys.exit(rc)"
+)
+
+
+def _fit(tmp_path, name, cache):
+    out = tmp_path / f"{name}.jsonl"
+    env = {**os.environ, "BRDFFIT_COMPILE_CACHE": str(cache)}
+    res = subprocess.run(
+        [sys.executable, "-c", _RUN, "fit", "synthetic:chalk", "--model", "ward", "--quick", "--out", str(out)],
+        capture_output=True, text=True, timeout=600, env=env,
+    )
+    assert res.returncode == 0, res.stderr
+    hits = int(res.stdout.split("CACHE-HITS")[-1])
+    (line,) = out.read_text().splitlines()
+    return json.loads(line), hits
+
+
+def test_second_run_loads_the_fit_program_from_the_cache(tmp_path):
+    cache = tmp_path / "xla"
+    first, hits1 = _fit(tmp_path, "a", cache)
+    entries = sorted(p.name for p in cache.iterdir())
+    assert hits1 == 0 and any(e.startswith("jit_batch") for e in entries), entries  # the fit program was written
+    second, hits2 = _fit(tmp_path, "b", cache)
+    assert hits2 >= 1  # ... and loaded, not compiled again
+    assert sorted(p.name for p in cache.iterdir()) == entries  # nothing new had to be compiled and written
+    assert second["params"] == first["params"] and second["error"] == first["error"]
+
+
+def test_off_writes_nothing_and_a_bad_directory_is_no_error(tmp_path):
+    from brdffit import compile_cache
+
+    os.environ["BRDFFIT_COMPILE_CACHE"] = "off"  # the suite's own setting (conftest), restated
+    assert compile_cache.default_dir() is None
+    blocker = tmp_path / "file"
+    blocker.write_text("not a directory")
+    row, hits = _fit(tmp_path, "c", blocker / "xla")  # mkdir fails: the fit runs without a cache
+    assert hits == 0 and row["converged"]
