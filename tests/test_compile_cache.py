@@ -16,28 +16,40 @@ _RUN = (
 )
 
 
+def _run(tmp_path, cache, *argv):
+    env = {**os.environ, "BRDFFIT_COMPILE_CACHE": str(cache)}
+    res = subprocess.run([sys.executable, "-c", _RUN, *argv], capture_output=True, text=True, timeout=600, env=env)
+    assert res.returncode == 0, res.stderr
+    return int(res.stdout.split("CACHE-HITS")[-1])
+
+
 def _fit(tmp_path, name, cache):
     out = tmp_path / f"{name}.jsonl"
-    env = {**os.environ, "BRDFFIT_COMPILE_CACHE": str(cache)}
-    res = subprocess.run(
-        [sys.executable, "-c", _RUN, "fit", "synthetic:chalk", "--model", "ward", "--quick", "--out", str(out)],
-        capture_output=True, text=True, timeout=600, env=env,
-    )
-    assert res.returncode == 0, res.stderr
-    hits = int(res.stdout.split("CACHE-HITS")[-1])
+    hits = _run(tmp_path, cache, "fit", "synthetic:chalk", "--model", "ward", "--quick", "--out", str(out))
     (line,) = out.read_text().splitlines()
     return json.loads(line), hits
 
 
+def _report(tmp_path, name, cache):
+    out = tmp_path / name
+    hits = _run(tmp_path, cache, "report", "synthetic:chalk", "--model", "ward", "--quick", "--no-render",
+                "--out", str(out))
+    (line,) = (out / "params.jsonl").read_text().splitlines()
+    return json.loads(line), hits, (out / "index.md").read_text()
+
+
 def test_second_run_loads_the_fit_program_from_the_cache(tmp_path):
     cache = tmp_path / "xla"
-    first, hits1 = _fit(tmp_path, "a", cache)
+    first, hits1, doc1 = _report(tmp_path, "a", cache)
     entries = sorted(p.name for p in cache.iterdir())
     assert hits1 == 0 and any(e.startswith("jit_batch") for e in entries), entries  # the fit program was written
-    second, hits2 = _fit(tmp_path, "b", cache)
+    second, hits2, doc2 = _report(tmp_path, "b", cache)
     assert hits2 >= 1  # ... and loaded, not compiled again
     assert sorted(p.name for p in cache.iterdir()) == entries  # nothing new had to be compiled and written
     assert second["params"] == first["params"] and second["error"] == first["error"]
+    # the report's timing says that its programs came from the cache (so its seconds are not a cold build's)
+    assert "loaded from the compilation cache" not in doc1
+    assert f"{hits2} compiled programs were loaded from the compilation cache" in doc2
 
 
 def test_off_writes_nothing_and_a_bad_directory_is_no_error(tmp_path):

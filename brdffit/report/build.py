@@ -38,6 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
+from brdffit import compile_cache
 from brdffit.errors import BrdffitError, DataError
 from brdffit.precision import enable_x64
 from brdffit.report.classes import FIGURE_CLASSES, material_class
@@ -287,6 +288,7 @@ def build_report(
 
     enable_x64()  # fitting and scoring run in float64 (brdffit.precision)
     t_start, cpu_start = time.perf_counter(), time.process_time()
+    hits_start = compile_cache.hits()
     load_start = os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
     stream = stream if stream is not None else sys.stderr
     specs = list(data_specs) if data_specs else ["synthetic:all"]
@@ -352,7 +354,8 @@ def build_report(
     timing = {"fit": t_fit, "eval": t_eval, "figures": t_fig, "render": t_render, "wall": wall,
               "new_fits": len(written), "seeded": seeded, "config": config,
               "model_configs": model_configs(models, quick),
-              "cpu": time.process_time() - cpu_start, "load": load_start}
+              "cpu": time.process_time() - cpu_start, "load": load_start,
+              "cache_hits": compile_cache.hits() - hits_start}
     pair = two_lobe_pair(table)
     content = ReportContent(
         table=table, specs=specs, materials=materials, summary=summ, half_mirror=hm,

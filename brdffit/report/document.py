@@ -120,7 +120,9 @@ def _data_section(d: Doc, c: ReportContent) -> None:
         f"renders {timing['render']:.0f} s; CPU time of the process {timing['cpu']:.0f} s; load average "
         f"{timing['load']:.1f} at the start"
         + (" (above the CPU count: other jobs shared the machine)" if timing["load"] > (mach["usable_cpus"] or 1)
-           else ""),
+           else "")
+        + (f"; {timing['cache_hits']} compiled programs were loaded from the compilation cache instead of compiled "
+           "(docs/cli.md, \"Compilation cache\"; a cold build takes longer)" if timing.get("cache_hits") else ""),
         "fit config: " + prose.config_text(cfg, four_d=bool(_four_d_pairs(table)))
         + "".join(f"; {m} (on the isotropic sets): {prose.config_text(k)}" for m, k in timing["model_configs"].items()
                   if m in table.models)
