@@ -832,3 +832,42 @@ def test_jvp_under_vmap_and_reverse_mode():
     loss = lambda q: jnp.sum(jnp.asarray(weights) * he.he_dd(q[0], q[1], q[2], jnp.asarray(wi), jnp.asarray(wo)))
     grad = np.asarray(jax.jit(jax.grad(loss))(jnp.asarray(p[1])))
     np.testing.assert_allclose(grad, np.einsum("kic,ic->k", batched[1], weights), rtol=1e-10)
+
+
+def test_one_pair_under_vmap_is_the_array_lobe():
+    """The renderer shades one ray at a time under vmap: `he_dd` of a single pair has a batching rule that
+    evaluates the vmapped batch as one array call (so the series is packed across the batch). Values, float32 as
+    the renderer traces it, forward and reverse derivatives of a single pair, and a vmap over params and over
+    directions all equal the array evaluation."""
+    rng = np.random.default_rng(9)
+    wi, wo = sample_pairs(rng, 150, 150)
+    swi, swo = special_pairs()
+    wi, wo = jnp.asarray(np.concatenate([swi, wi])), jnp.asarray(np.concatenate([swo, wo]))
+    lobe = lambda q, a, b: he.he_dd(q[0], q[1], q[2], a, b)
+    on_arrays, per_ray = jax.jit(lobe), jax.jit(jax.vmap(lobe, (None, 0, 0)))  # one compilation each for every q
+    for q in ((0.05, 28.0, 1.5), (1.07, 0.62, 7.8), (0.3, 5.2, 4.1)):  # series, rough (chalk's fit), mixed
+        q = jnp.asarray(q)
+        arrays = np.asarray(on_arrays(q, wi, wo))
+        np.testing.assert_allclose(np.asarray(per_ray(q, wi, wo)), arrays, rtol=1e-13, atol=0)  # fusion may round
+        assert np.any(arrays > 0)
+    with jax.enable_x64(False):  # as the renderer traces it
+        q, a32, b32 = (jnp.asarray(x, jnp.float32) for x in ((0.3, 5.2, 4.1), wi, wo))
+        f32 = np.asarray(jax.jit(jax.vmap(lobe, (None, 0, 0)))(q, a32, b32))
+        assert f32.dtype == np.float32
+        np.testing.assert_allclose(f32, np.asarray(jax.jit(lobe)(q, a32, b32)), rtol=1e-5, atol=1e-30)
+    one = lambda s, a, b: he.he_dd(s, 3.0, 1.5, a, b)
+
+    @jax.jit
+    def derivatives(a, b):  # per ray (reverse, forward) and on arrays (forward)
+        grads = jax.vmap(jax.grad(lambda s, a, b: jnp.sum(one(s, a, b))), (None, 0, 0))(0.18, a, b)
+        fwd = jax.vmap(lambda a, b: jax.jvp(lambda s: one(s, a, b), (0.18,), (1.0,))[1])(a, b)
+        return grads, fwd, jax.jvp(lambda s: one(s, a, b), (0.18,), (1.0,))[1]
+
+    grads, fwd, ref = (np.asarray(x) for x in derivatives(wi[:20], wo[:20]))
+    np.testing.assert_allclose(fwd, ref, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(grads, ref.sum(-1), rtol=1e-12, atol=1e-14)
+    sig = jnp.array([0.05, 0.3, 1.07])
+    by_param = jax.jit(jax.vmap(lambda s: one(s, wi[0], wo[0])))(sig)
+    np.testing.assert_allclose(np.asarray(by_param), np.asarray(jax.jit(one)(sig, wi[0], wo[0])), rtol=1e-13)
+    with pytest.raises(NotImplementedError, match="directions"):
+        jax.jvp(lambda a: one(0.18, a, wo[0]), (wi[0],), (wi[0],))

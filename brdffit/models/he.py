@@ -64,6 +64,10 @@ Numerics: float64 throughout; batched, no Python loops over samples.
   linear in them, so reverse mode works too. They are finite everywhere above the horizon: every branch that
   would be inf/NaN where it is not selected (cot θ = ∞ at θ = 0, erfc of large arguments, g^m/m! overflow when
   ĝ > 19, 1/g when ĝ ≤ 18, √ln f0 at f0 ≤ 1) is fed safe inputs ("double where").
+* One pair at a time under `jax.vmap` (the renderer shades per ray): `he_dd` of a single pair carries a
+  batching rule (`jax.custom_batching.custom_vmap`) that evaluates the vmapped batch as one array call, so the
+  series is packed across the batch (not run for every ray, which made He's sphere renders ≈ 2× slower); its
+  derivatives are those of the array form.
 * Cosines are floored at 1e−100 inside the formulas (f_dd is continuous as z → 0⁺, so only directions with
   0 < z < 1e−100 see the floor); f_dd is exactly 0 when z(wi) ≤ 0 or z(wo) ≤ 0. XLA on CPU flushes subnormals
   to zero; this changes the adaptive stop (hence values) only where every channel's series terms are
@@ -78,8 +82,8 @@ import math
 
 import jax
 import jax.numpy as jnp
+from jax.custom_batching import custom_vmap
 from jax.custom_derivatives import SymbolicZero
-from jax.scipy.special import erfc
 
 from brdffit.models.base import linear_model
 from brdffit.models.he_series import (  # noqa: F401  (he.WAVELENGTHS, he.fresnel_cook, ...)
@@ -95,8 +99,11 @@ from brdffit.models.he_series import (  # noqa: F401  (he.WAVELENGTHS, he.fresne
     ROUGH_THRESHOLD,
     TAYLOR_TERMS,
     WAVELENGTHS,
+    _cot,
     _lam,
+    _newton,
     _prefix_count,
+    _s1_k,
     _series_chunk,
     _series_sums,
     fresnel_cook,
@@ -108,8 +115,6 @@ from brdffit.models.space import FitSpace
 # ----------------------------------------------------------------------------------------------------------
 # Prepared geometry: every per-pair term that does not depend on (σ0, τ, η)
 
-#: cotθ at θ = 0 (cot = +∞): a = τ cotθ/(2σ0) ≥ _A_MAX there for every τ/(2σ0) ≥ 3e-29.
-_COT_INF = 1e30
 #: Absolute truncation bound of the series, per unit ks (1/sr): a pair's series is not summed where
 #: G/(π cosθi cosθo) · N_c · e^{−E_c/64} < TRUNC in every channel (a bound on its F S G D_c/(π cosθi cosθo),
 #: see `_series_bound`); its value is then 0 instead of a number below TRUNC. None: never truncate.
@@ -145,11 +150,6 @@ class PreparedPairs:
     vz2: jax.Array  # v_z² = (cosθi + cosθo)²
     vxy2: jax.Array  # v_x² + v_y²
     size: int
-
-
-def _cot(cos_t):
-    sin_t = jnp.sqrt(jnp.maximum(0.0, 1.0 - cos_t * cos_t))
-    return jnp.where(sin_t > 0.0, cos_t / jnp.where(sin_t > 0.0, sin_t, 1.0), _COT_INF)
 
 
 def _pad_blocks(x, fill, block):
@@ -189,43 +189,6 @@ def prepare(wi, wo) -> PreparedPairs:
 
 # ----------------------------------------------------------------------------------------------------------
 # The lobe from prepared geometry, with its partial derivatives
-
-
-def _s1_k(r, cot, derivs):
-    """S1 (Eq. 25, erratum) and K (Eq. 82) of one direction at a = r cotθ, r = τ/(2σ0); with `derivs` also
-    dS1/dr and dK/dr. S1 = q/(q + e^{−a²}), q = 2√π a (1 − ½erfc a); K = erfc(a)/cotθ; a ≥ _A_MAX: S1 = 1, K = 0."""
-    a = r * cot
-    ok = a < _A_MAX
-    a = jnp.where(ok, a, _A_MAX)
-    ec = erfc(a)
-    ex = jnp.exp(-a * a)
-    q = 2.0 * _SQRT_PI * a * (1.0 - 0.5 * ec)
-    den = q + ex
-    s1 = jnp.where(ok, q / den, 1.0)
-    k = jnp.where(ok, ec / cot, 0.0)
-    if not derivs:
-        return s1, k, None, None
-    dq = 2.0 * _SQRT_PI * (1.0 - 0.5 * ec) + 2.0 * a * ex  # dq/da (d erfc/da = −2e^{−a²}/√π)
-    ds1 = jnp.where(ok, cot * ex * (dq + 2.0 * a * q) / (den * den), 0.0)  # dS1/da = e^{−a²}(q' + 2aq)/(q + e^{−a²})²
-    dk = jnp.where(ok, (-2.0 / _SQRT_PI) * ex, 0.0)  # tanθ · d erfc(a)/dr, tanθ cotθ = 1
-    return s1, k, ds1, dk
-
-
-def _newton(f0, df0):
-    """x with x e^{x²/2} = f0 by exactly 4 Newton steps from x0 = f0 (f0 ≤ 1) or √(2 ln f0) (Eq. 81, written
-    as x − (x − f0 e^{−x²/2})/(1 + x²)); with a tangent df0 also dx (forward mode, by hand; else None)."""
-    big = f0 > 1.0
-    x = jnp.where(big, jnp.sqrt(2.0 * jnp.log(jnp.where(big, f0, 2.0))), f0)
-    dx = None if df0 is None else jnp.where(big, df0 / (jnp.where(big, f0, 1.0) * jnp.where(big, x, 1.0)), df0)
-    for _ in range(NEWTON_STEPS):
-        w = jnp.exp(-0.5 * x * x)
-        den = 1.0 + x * x
-        num = x - f0 * w
-        if dx is not None:
-            dnum = dx * (1.0 + f0 * x * w) - w * df0
-            dx = dx - (dnum * den - num * 2.0 * x * dx) / (den * den)
-        x = x - num / den
-    return x, dx
 
 
 def _series_bound(geom, tau, e):
@@ -305,7 +268,14 @@ def _lobe_terms(sigma0, tau, eta, geom: PreparedPairs, derivs: bool):
 
 
 def _series_sums_if_any(g, e, live, tangent):
-    """`_series_sums`, skipped (zeros) when no pair is live (the rough regime of most fits)."""
+    """`_series_sums`, skipped (zeros) when no pair is live (the rough regime of most fits).
+
+    A single pair (the renderer's form: it evaluates a BRDF per ray under `jax.vmap`, brdffit.render.scene) runs
+    the term loop on it directly, with `live` as its mask: packing one pair is pointless, and under vmap the
+    `cond` would become a select that evaluates the packed series for every ray. The values are the same (the
+    same terms in the same order; a pair that is not live sums nothing)."""
+    if g.shape[-1] == 1:
+        return _series_chunk(g, e, live, tangent)
     zeros = lambda: (jnp.zeros_like(g),) * (3 if tangent else 1)
     return jax.lax.cond(jnp.any(live), lambda: _series_sums(g, e, live, tangent), zeros)
 
@@ -366,15 +336,58 @@ def he_dd(sigma0, tau, eta, wi, wo):
     f_dd = F(η, wi·h) S(σ0, τ) G D_c(σ, τ) / (π cosθi cosθo) (He'91 Eq. 71), 0 unless z(wi) > 0 and
     z(wo) > 0. sigma0, tau, eta are scalars, or arrays that broadcast against the batch shape of wi, wo.
     Inputs are cast to float64. The same as `lobe_prepared` on `prepare(wi, wo)`.
+
+    A single pair goes through `_he_dd_pair`, whose batching rule evaluates a `jax.vmap` of it (the renderer
+    shades one ray at a time under vmap, brdffit.render.scene) as one call on the whole batch, so that the series
+    is packed to the pairs that need it across the batch, not run for every ray (the same values).
     """
     wi = jnp.asarray(wi, dtype=jnp.float64)
     wo = jnp.asarray(wo, dtype=jnp.float64)
     params = [jnp.asarray(x, dtype=jnp.float64) for x in (sigma0, tau, eta)]
     shape = jnp.broadcast_shapes(wi.shape[:-1], wo.shape[:-1], *(x.shape for x in params))
+    if math.prod(shape) == 1:
+        flat = [x.reshape(()) for x in params] + [x.reshape(3) for x in (wi, wo)]
+        return _he_dd_pair(*flat).reshape(shape + (3,))
+    return _he_dd_flat(*params, wi, wo, shape)
+
+
+def _he_dd_flat(sigma0, tau, eta, wi, wo, shape):
+    """`he_dd` on arrays broadcast to the batch shape `shape`."""
     size = math.prod(shape)
     flat = lambda x, tail: jnp.broadcast_to(x, shape + tail).reshape((size,) + tail)
-    p = {k: x if x.ndim == 0 else flat(x, ()) for k, x in zip(("sigma", "tau", "eta"), params, strict=True)}
+    p = {k: x if x.ndim == 0 else flat(x, ()) for k, x in zip(("sigma", "tau", "eta"), (sigma0, tau, eta), strict=True)}
     return lobe_prepared(p, prepare(flat(wi, (3,)), flat(wo, (3,)))).reshape(shape + (3,))
+
+
+@jax.custom_jvp
+def _he_dd_pair(sigma0, tau, eta, wi, wo):
+    """`he_dd` of one pair: scalars σ0, τ, η, directions (3,) → (3,). Its values come from `_he_dd_batched` (one
+    call per vmapped batch); its derivatives in σ0, τ, η are those of `_he_dd_flat` (the fitter's rule)."""
+    return _he_dd_batched(sigma0, tau, eta, wi, wo)
+
+
+def _he_dd_pair_jvp(primals, tangents):
+    params, (wi, wo) = primals[:3], primals[3:]
+    if not all(type(t) is SymbolicZero for t in tangents[3:]):
+        raise NotImplementedError("he.he_dd: derivatives with respect to the directions")
+    tangents = [jnp.zeros_like(p) if type(t) is SymbolicZero else t for p, t in zip(params, tangents[:3], strict=True)]
+    return jax.jvp(lambda *q: _he_dd_flat(*q, wi, wo, ()), tuple(params), tuple(tangents))
+
+
+_he_dd_pair.defjvp(_he_dd_pair_jvp, symbolic_zeros=True)
+
+
+@custom_vmap
+def _he_dd_batched(sigma0, tau, eta, wi, wo):
+    return _he_dd_flat(sigma0, tau, eta, wi, wo, ())
+
+
+@_he_dd_batched.def_vmap
+def _he_dd_batched_vmap(axis_size, in_batched, *args):
+    # the batched arguments have the batch axis first; unbatched ones broadcast against them (scalar params stay
+    # scalars: the lobe's fast path). The lobe of the axis_size pairs in one call.
+    del axis_size, in_batched
+    return he_dd(*args), True
 
 
 def shadowing1(sigma0, tau, cos_t):

@@ -1,6 +1,7 @@
-"""He et al. 1991's Beckmann-series machinery, as the published Ngan fits evaluate it (HE_MODEL.md; see
-`brdffit.models.he` for the model): the RGB wavelengths, Cook's Fresnel of a real index, and the adaptive
-Taylor series Σ g^m e^{−g}/(m·m!) · exp(−E/m) summed in chunks of terms with BBM's stop rule.
+"""He et al. 1991's machinery, as the published Ngan fits evaluate it (HE_MODEL.md; see `brdffit.models.he`
+for the model): the RGB wavelengths, Cook's Fresnel of a real index, the per-direction shadowing S1 and K
+(Eqs. 24–25, 82) and the Newton steps of the effective roughness (Eq. 81), and the adaptive Taylor series
+Σ g^m e^{−g}/(m·m!) · exp(−E/m) summed in chunks of terms with BBM's stop rule.
 """
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ import math
 
 import jax
 import jax.numpy as jnp
+from jax.scipy.special import erfc
 
 #: Wavelengths of the R, G, B channels in µm (BBM `Config::wavelength()`).
 WAVELENGTHS = (0.645, 0.526, 0.444)
@@ -28,6 +30,8 @@ _COS_FLOOR = 1e-100
 _SQRT_PI = math.sqrt(math.pi)
 _SQRT_8PI = math.sqrt(8.0 * math.pi)
 _LN2 = math.log(2.0)
+#: cotθ at θ = 0 (cot = +∞): a = τ cotθ/(2σ0) ≥ _A_MAX there for every τ/(2σ0) ≥ 3e-29.
+_COT_INF = 1e30
 
 
 def _lam():
@@ -137,3 +141,45 @@ def _series_sums(g, e, live, tangent):
     at = jnp.maximum(pos, 0)
     unpack = lambda x: jnp.where(live, jnp.stack([x[c][at] for c in range(3)]), 0.0)
     return tuple(unpack(o) for o in outs)
+
+
+def _cot(cos_t):
+    sin_t = jnp.sqrt(jnp.maximum(0.0, 1.0 - cos_t * cos_t))
+    return jnp.where(sin_t > 0.0, cos_t / jnp.where(sin_t > 0.0, sin_t, 1.0), _COT_INF)
+
+
+def _s1_k(r, cot, derivs):
+    """S1 (Eq. 25, erratum) and K (Eq. 82) of one direction at a = r cotθ, r = τ/(2σ0); with `derivs` also
+    dS1/dr and dK/dr. S1 = q/(q + e^{−a²}), q = 2√π a (1 − ½erfc a); K = erfc(a)/cotθ; a ≥ _A_MAX: S1 = 1, K = 0."""
+    a = r * cot
+    ok = a < _A_MAX
+    a = jnp.where(ok, a, _A_MAX)
+    ec = erfc(a)
+    ex = jnp.exp(-a * a)
+    q = 2.0 * _SQRT_PI * a * (1.0 - 0.5 * ec)
+    den = q + ex
+    s1 = jnp.where(ok, q / den, 1.0)
+    k = jnp.where(ok, ec / cot, 0.0)
+    if not derivs:
+        return s1, k, None, None
+    dq = 2.0 * _SQRT_PI * (1.0 - 0.5 * ec) + 2.0 * a * ex  # dq/da (d erfc/da = −2e^{−a²}/√π)
+    ds1 = jnp.where(ok, cot * ex * (dq + 2.0 * a * q) / (den * den), 0.0)  # dS1/da = e^{−a²}(q' + 2aq)/(q + e^{−a²})²
+    dk = jnp.where(ok, (-2.0 / _SQRT_PI) * ex, 0.0)  # tanθ · d erfc(a)/dr, tanθ cotθ = 1
+    return s1, k, ds1, dk
+
+
+def _newton(f0, df0):
+    """x with x e^{x²/2} = f0 by exactly 4 Newton steps from x0 = f0 (f0 ≤ 1) or √(2 ln f0) (Eq. 81, written
+    as x − (x − f0 e^{−x²/2})/(1 + x²)); with a tangent df0 also dx (forward mode, by hand; else None)."""
+    big = f0 > 1.0
+    x = jnp.where(big, jnp.sqrt(2.0 * jnp.log(jnp.where(big, f0, 2.0))), f0)
+    dx = None if df0 is None else jnp.where(big, df0 / (jnp.where(big, f0, 1.0) * jnp.where(big, x, 1.0)), df0)
+    for _ in range(NEWTON_STEPS):
+        w = jnp.exp(-0.5 * x * x)
+        den = 1.0 + x * x
+        num = x - f0 * w
+        if dx is not None:
+            dnum = dx * (1.0 + f0 * x * w) - w * df0
+            dx = dx - (dnum * den - num * 2.0 * x * dx) / (den * den)
+        x = x - num / den
+    return x, dx
