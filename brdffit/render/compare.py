@@ -109,9 +109,9 @@ def figure(rows: list[Row], out, lighting: str = "", de_max: float | None = DELT
         de_max = max([float(np.percentile(d, 99.5)) for r in rows for d in r.delta_e] + [1.0])
         de_max = float(np.ceil(de_max))
     cell = 2.4
-    fig, axes = plt.subplots(
-        2 * len(rows), ncol, figsize=(cell * ncol + 0.9, cell * 2 * len(rows) + 0.5), squeeze=False
-    )
+    # the colour bar and its label get a fixed strip of 1.2 in on the right, whatever the number of columns
+    width = cell * ncol + 1.3
+    fig, axes = plt.subplots(2 * len(rows), ncol, figsize=(width, cell * 2 * len(rows) + 0.5), squeeze=False)
     im = None
     for k, row in enumerate(rows):
         top, bottom = axes[2 * k], axes[2 * k + 1]
@@ -142,10 +142,10 @@ def figure(rows: list[Row], out, lighting: str = "", de_max: float | None = DELT
         for s in ax.spines.values():
             s.set_visible(False)
     if im is not None:
-        cax = fig.add_axes([0.93, 0.15, 0.015, 0.7])
+        cax = fig.add_axes([1.0 - 1.0 / width, 0.15, 0.14 / width, 0.7])
         fig.colorbar(im, cax=cax, label="ΔE2000 (≈1: just noticeable)", extend="max")
     fig.text(0.01, 0.005, f"{size}×{size} px per sphere, lighting: {lighting}", fontsize=8, va="bottom")
-    fig.subplots_adjust(left=0.02, right=0.91, top=0.9, bottom=0.08, wspace=0.05, hspace=0.3)
+    fig.subplots_adjust(left=0.02, right=1.0 - 1.2 / width, top=0.9, bottom=0.08, wspace=0.05, hspace=0.3)
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(out, dpi=max(100, int(size / cell)))
