@@ -31,7 +31,9 @@ def _fit_args(out, *extra):
 
 def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
     out = tmp_path / "results.jsonl"
-    proc = subprocess.Popen(_fit_args(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # the compilation cache on, as users run it: the resumed run loads the programs the killed one compiled
+    env = {**os.environ, "BRDFFIT_COMPILE_CACHE": str(tmp_path / "xla")}
+    proc = subprocess.Popen(_fit_args(out), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
     deadline = time.time() + 600
     while time.time() < deadline:
         if out.exists() and len(read_results(out)) >= 2:
@@ -46,7 +48,7 @@ def test_kill_and_resume_loses_and_duplicates_nothing(tmp_path):
     # a kill in the middle of a write leaves a partial line: simulate it on top
     with open(out, "a") as fh:
         fh.write('{"material": "synthetic-partial", "mod')
-    done = subprocess.run(_fit_args(out, "--resume"), capture_output=True, text=True, timeout=900)
+    done = subprocess.run(_fit_args(out, "--resume"), capture_output=True, text=True, timeout=900, env=env)
     assert done.returncode == 0, done.stderr
     assert "resuming" in done.stderr
     records = read_results(out)

@@ -150,10 +150,11 @@ def check_white_furnace(model):
     assert np.all(a > 0), model.name
 
 
-def check_recovery(model, seeds=3):
+def check_recovery(model, seeds=3, config=None):
     """Noise-free data from the model at random identifiable params: the fit's error < 1e-6 of the data's RMS,
-    converged, and the fit coordinates' model params back to 1e-3 relative."""
-    cfg = recovery_config(model)
+    converged, and the fit coordinates' model params back to 1e-3 relative (on `config`'s sets, default
+    `recovery_config`)."""
+    cfg = recovery_config(model) if config is None else config
     coarse, full = config_sets(cfg)
     rng = np.random.default_rng(_seed(model.name))
     truths = [draw_identifiable(model, rng) for _ in range(seeds)]
@@ -280,11 +281,13 @@ def test_throwaway_model_end_to_end(tmp_path):
         # tested by the registry-wide checks
         check_reciprocity_positivity_horizon(model)
         check_finite_at_bounds(model)
-        check_recovery(model, seeds=1)
+        from brdffit.report.build import quick_config
+
+        # on the quick sets with one material: the fit below and the report's reuse this compiled program
+        check_recovery(model, seeds=1, config=quick_config())
         # fitted through the public entry point, to a synthetic target
         from brdffit.data.sources import load_materials
         from brdffit.fit import fit_material
-        from brdffit.report.build import quick_config
 
         mat = load_materials("synthetic:chalk")[0]
         res = fit_material(mat, name, quick_config())  # the report below (quick) reuses this compiled fit
