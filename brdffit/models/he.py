@@ -268,14 +268,7 @@ def _lobe_terms(sigma0, tau, eta, geom: PreparedPairs, derivs: bool):
 
 
 def _series_sums_if_any(g, e, live, tangent):
-    """`_series_sums`, skipped (zeros) when no pair is live (the rough regime of most fits).
-
-    A single pair (e.g. the derivatives of one pair under `jax.vmap`; its values take `he_dd`'s batching rule)
-    runs the term loop on it directly, with `live` as its mask: packing one pair is pointless, and under vmap the
-    `cond` would become a select that evaluates the packed series for every lane. The values are the same (the
-    same terms in the same order; a pair that is not live sums nothing)."""
-    if g.shape[-1] == 1:
-        return _series_chunk(g, e, live, tangent)
+    """`_series_sums`, skipped (zeros) when no pair is live (the rough regime of most fits)."""
     zeros = lambda: (jnp.zeros_like(g),) * (3 if tangent else 1)
     return jax.lax.cond(jnp.any(live), lambda: _series_sums(g, e, live, tangent), zeros)
 
