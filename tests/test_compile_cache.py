@@ -16,7 +16,7 @@ _RUN = (
 )
 
 
-def _run(tmp_path, cache, *argv):
+def _run(cache, *argv):
     env = {**os.environ, "BRDFFIT_COMPILE_CACHE": str(cache)}
     res = subprocess.run([sys.executable, "-c", _RUN, *argv], capture_output=True, text=True, timeout=600, env=env)
     assert res.returncode == 0, res.stderr
@@ -25,14 +25,14 @@ def _run(tmp_path, cache, *argv):
 
 def _fit(tmp_path, name, cache):
     out = tmp_path / f"{name}.jsonl"
-    hits = _run(tmp_path, cache, "fit", "synthetic:chalk", "--model", "ward", "--quick", "--out", str(out))
+    hits = _run(cache, "fit", "synthetic:chalk", "--model", "ward", "--quick", "--out", str(out))
     (line,) = out.read_text().splitlines()
     return json.loads(line), hits
 
 
 def _report(tmp_path, name, cache):
     out = tmp_path / name
-    hits = _run(tmp_path, cache, "report", "synthetic:chalk", "--model", "ward", "--quick", "--no-render",
+    hits = _run(cache, "report", "synthetic:chalk", "--model", "ward", "--quick", "--no-render",
                 "--out", str(out))
     (line,) = (out / "params.jsonl").read_text().splitlines()
     return json.loads(line), hits, (out / "index.md").read_text()
@@ -52,11 +52,17 @@ def test_second_run_loads_the_fit_program_from_the_cache(tmp_path):
     assert f"{hits2} compiled programs were loaded from the compilation cache" in doc2
 
 
-def test_off_writes_nothing_and_a_bad_directory_is_no_error(tmp_path):
+def test_off_writes_nothing_and_a_bad_directory_is_no_error(tmp_path, monkeypatch):
+    import jax
+
     from brdffit import compile_cache
 
-    os.environ["BRDFFIT_COMPILE_CACHE"] = "off"  # the suite's own setting (conftest), restated
-    assert compile_cache.default_dir() is None
+    for off in ("off", "0", "no", "false", "none", "OFF", " "):
+        monkeypatch.setenv("BRDFFIT_COMPILE_CACHE", off)
+        assert compile_cache.default_dir() is None
+        assert compile_cache.enable() is None and not jax.config.jax_compilation_cache_dir  # JAX gets no directory
+    monkeypatch.setenv("BRDFFIT_COMPILE_CACHE", str(tmp_path / "here"))
+    assert compile_cache.default_dir() == tmp_path / "here"
     blocker = tmp_path / "file"
     blocker.write_text("not a directory")
     row, hits = _fit(tmp_path, "c", blocker / "xla")  # mkdir fails: the fit runs without a cache
