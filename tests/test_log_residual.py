@@ -36,7 +36,9 @@ def _problem(model):
     return lp, lp.start(u, params)
 
 
-MODELS = ["ggx", "low-smooth", "sgd", "gltf-pbr"]  # sgd: a per-channel lobe (batched tangents, as He's)
+# mitsuba-roughconductor: a per-channel lobe (RGB η, k; batched tangents, as He's and SGD's), the cheapest one. SGD
+# itself is fitted only through its one-channel model (sgd[channel]), never as a whole by LogProblem.
+MODELS = ["ggx", "low-smooth", "mitsuba-roughconductor", "gltf-pbr"]
 
 
 @pytest.mark.parametrize("model_name", MODELS + ["sgd[channel]"])

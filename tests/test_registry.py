@@ -14,6 +14,7 @@ import io
 import json
 import zlib
 from contextlib import redirect_stdout
+from dataclasses import replace
 
 import jax
 import jax.numpy as jnp
@@ -54,10 +55,19 @@ ANISO_RECOVERY_CFG = FitConfig(anisotropic=True, coarse_resolution=(12, 8, 12, 2
 
 
 def recovery_config(model) -> FitConfig:
-    if model.anisotropic:
-        return ANISO_RECOVERY_CFG
+    """The sets a model's recovery runs on (above), and for the costliest models (work ≥ 30) no polish: their
+    coarse LM runs reach the noise-free optimum themselves (error < 1e-6 of the RMS, asserted on the full set),
+    and the polish is the same LM on another set, which every cheaper model's recovery runs — compiling it
+    costs these tests 15–40 s each (student-t 42 → 27 s, epd 79 → 38 s, he 49 → 19 s). SGD keeps it: its
+    coarse runs stop at ~6e-5 in the valley of its fitted G1's params, and the polish is what finishes them."""
     work = step_work(model)
-    return RECOVERY_CFG if work < 8 else SPARSE_RECOVERY_CFG if work < 30 else SPARSEST_RECOVERY_CFG
+    if model.anisotropic:
+        cfg = ANISO_RECOVERY_CFG
+    else:
+        cfg = RECOVERY_CFG if work < 8 else SPARSE_RECOVERY_CFG if work < 30 else SPARSEST_RECOVERY_CFG
+    if work >= 30 and not model.fit_space().separable:
+        cfg = replace(cfg, polish=False)
+    return cfg
 
 
 def _seed(name: str) -> int:
