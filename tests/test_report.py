@@ -136,6 +136,25 @@ def test_rebuild_reuses_fits(built, tmp_path):
     assert res["table"].materials == ["chalk", "gold"]
 
 
+def test_rebuild_reads_every_score_from_the_cache(built, tmp_path):
+    """A rebuild in a copy of the folder fits nothing and scores nothing (the quick fits' standard-set scores are
+    read from .cache/, brdffit.report.cache), writes the same errors.csv and says in its timing line what it
+    read; the cache has one line per (material, model) scored."""
+    import shutil
+
+    out, _ = built
+    lines = [json.loads(s) for s in (out / ".cache" / "scores.jsonl").read_text().splitlines()]
+    assert sorted((r["material"], r["model"]) for r in lines) == sorted(
+        (m.split(":")[1], k) for m in MATERIALS for k in MODELS)
+    shutil.copy(out / "params.jsonl", tmp_path / "params.jsonl")
+    shutil.copytree(out / ".cache", tmp_path / ".cache")
+    report.build_report(MATERIALS, tmp_path, models=MODELS, render=False, quick=True)
+    assert (tmp_path / "errors.csv").read_text() == (out / "errors.csv").read_text()
+    assert (tmp_path / ".cache" / "scores.jsonl").read_text() == (out / ".cache" / "scores.jsonl").read_text()
+    md = (tmp_path / "index.md").read_text()
+    assert "0 new fits" in md and f"{len(lines)} standard-set scores and 0 sphere renders were read from" in md
+
+
 def test_merl_class_table_covers_the_nbrdf_set():
     classes = report.merl_classes()
     assert len(classes) == 100

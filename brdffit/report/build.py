@@ -41,6 +41,7 @@ import numpy as np
 from brdffit import compile_cache
 from brdffit.errors import BrdffitError, DataError
 from brdffit.precision import enable_x64
+from brdffit.report.cache import CACHE_DIR, RenderCache, ScoreCache
 from brdffit.report.classes import FIGURE_CLASSES, material_class
 from brdffit.report.document import SHOWN, ReportContent, document
 from brdffit.report.numbers import as_float
@@ -325,7 +326,8 @@ def build_report(
         raise BrdffitError(f"{out_jsonl}: no fit for {len(missing)} pair(s), e.g. {missing[0]}")
 
     t0 = time.perf_counter()
-    evaluate(table, materials, pub_params, stream, later)
+    scores, renders = ScoreCache(out / CACHE_DIR), RenderCache(out / CACHE_DIR)  # resumable phases (report.cache)
+    evaluate(table, materials, pub_params, stream, later, scores)
     t_eval = time.perf_counter() - t0
 
     # ---- numbers
@@ -344,7 +346,7 @@ def build_report(
     t0 = time.perf_counter()
     size, spp = (QUICK_RENDER_SIZE, QUICK_RENDER_SPP) if quick else (RENDER_SIZE, RENDER_SPP)
     if render:
-        _renders(materials, chosen, per_mat, figdir, size, spp, stream)
+        _renders(materials, chosen, per_mat, figdir, size, spp, stream, renders)
     t_render = time.perf_counter() - t0
 
     # ---- files
@@ -355,7 +357,7 @@ def build_report(
               "new_fits": len(written), "seeded": seeded, "config": config,
               "model_configs": model_configs(models, quick),
               "cpu": time.process_time() - cpu_start, "load": load_start,
-              "cache_hits": compile_cache.hits() - hits_start}
+              "cache_hits": compile_cache.hits() - hits_start, "cached": (scores.hits, renders.hits)}
     pair = two_lobe_pair(table)
     content = ReportContent(
         table=table, specs=specs, materials=materials, summary=summ, half_mirror=hm,
@@ -420,7 +422,7 @@ def _figures(table: Table, materials, best: str, hm, pubcmp, latercmp, chosen, f
     return figs, per_mat
 
 
-def _renders(materials, chosen, per_mat: dict, figdir: Path, size: int, spp: int, stream) -> None:
+def _renders(materials, chosen, per_mat: dict, figdir: Path, size: int, spp: int, stream, cache=None) -> None:
     """Sphere renders of each chosen material and its shown fits; adds "spheres" and "delta_e" to `per_mat`."""
     from brdffit.report import figures as rf
 
@@ -429,7 +431,7 @@ def _renders(materials, chosen, per_mat: dict, figdir: Path, size: int, spp: int
         stream.write(f"\rrendering spheres: {name:<30}")
         stream.flush()
         path, de = rf.material_spheres(mat_by_name[name], per_mat[name]["fits"], figdir / f"spheres_{_stem(name)}.png",
-                                       size, spp, RENDER_LIGHTING)
+                                       size, spp, RENDER_LIGHTING, cache)
         per_mat[name]["spheres"], per_mat[name]["delta_e"] = path, de
     stream.write("\n")
 

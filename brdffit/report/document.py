@@ -122,7 +122,8 @@ def _data_section(d: Doc, c: ReportContent) -> None:
         + (" (above the CPU count: other jobs shared the machine)" if timing["load"] > (mach["usable_cpus"] or 1)
            else "")
         + (f"; {timing['cache_hits']} compiled programs were loaded from the compilation cache instead of compiled "
-           "(docs/cli.md, \"Compilation cache\"; a cold build takes longer)" if timing.get("cache_hits") else ""),
+           "(docs/cli.md, \"Compilation cache\"; a cold build takes longer)" if timing.get("cache_hits") else "")
+        + _cached_text(timing.get("cached", (0, 0))),
         "fit config: " + prose.config_text(cfg, four_d=bool(_four_d_pairs(table)))
         + "".join(f"; {m} (on the isotropic sets): {prose.config_text(k)}" for m, k in timing["model_configs"].items()
                   if m in table.models)
@@ -131,6 +132,16 @@ def _data_section(d: Doc, c: ReportContent) -> None:
         "sum of per-fit seconds recorded in params.jsonl: "
         f"{sum(as_float(r.get('seconds')) for r in table.records.values()):.0f} s (compilation included)",
     ])
+
+
+def _cached_text(cached) -> str:
+    """The timing line's note of the scores and renders read from `<out>/.cache` (`brdffit.report.cache`)."""
+    n_scores, n_renders = cached
+    if not n_scores and not n_renders:
+        return ""
+    return (f"; {n_scores} standard-set scores and {n_renders} sphere renders were read from .cache/, made by an "
+            "earlier build with the same inputs and code (docs/cli.md, \"brdffit report\"; a cold build takes "
+            "longer)")
 
 
 def _four_d_pairs(table: Table) -> list:

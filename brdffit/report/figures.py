@@ -336,17 +336,37 @@ def material_lobes(material, records, path) -> tuple[Path, bool]:
     return save(fig, path), log
 
 
-def material_spheres(material, records, path, size: int, spp: int | None, lighting: str = "studio"):
-    """Rendered spheres: the measured reference | each fit, with ΔE2000 maps (`brdffit.render.compare`).
-    Returns (path, [mean ΔE2000 per fit])."""
+def material_spheres(material, records, path, size: int, spp: int | None, lighting: str = "studio", cache=None):
+    """Rendered spheres: the measured reference | each fit, with ΔE2000 maps (`brdffit.render.compare`). With
+    `cache` (a `brdffit.report.cache.RenderCache`) each render is read from it if made before with the same
+    inputs and code, else written to it. Returns (path, [mean ΔE2000 per fit])."""
     from brdffit.render import compare
     from brdffit.render.scene import from_measured, from_result
 
-    ref = compare.render_sphere(from_measured(material), lighting, size, spp)
+    def sphere(what: dict, surface):
+        key = None
+        if cache is not None:
+            from brdffit.report import cache as rc
+
+            key = rc.item_key(what="sphere", surface=what, lighting=lighting, size=size, spp=spp,
+                              target=compare.TARGET_NOISE, max_spp=compare.SPHERE_MAX_SPP,
+                              code=rc.code_digest(rc.RENDERED))
+            hit = cache.get(key)
+            if hit is not None:
+                return hit
+        img = compare.render_sphere(surface(), lighting, size, spp)
+        if key is not None:
+            cache.put(key, img)
+        return img
+
+    from brdffit.report.cache import data_identity
+
+    ref = sphere({"data": data_identity(material), "tangent_angle": float(getattr(material, "tangent_angle", 0.0))},
+                 lambda: from_measured(material))
     fits = []
     for rec in records:
         label = f"{rec['model']}\nNgan E {float(rec['error']):.3g}"
-        fits.append((label, compare.render_sphere(from_result(rec), lighting, size, spp)))
+        fits.append((label, sphere({"model": rec["model"], "params": rec["params"]}, lambda rec=rec: from_result(rec))))
     row = compare.build_row(material.name, ref, fits)
     path = Path(path)
     compare.figure([row], path, lighting)  # full RGB: a 256-colour palette bands smooth converged shading

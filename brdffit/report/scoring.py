@@ -93,15 +93,14 @@ def scored_on_standard_set(rec: dict, metric: str = "ngan", anisotropic: bool = 
     )
 
 
-def evaluate(table: Table, materials, published: dict | None, stream=None, later=None) -> None:
+def evaluate(table: Table, materials, published: dict | None, stream=None, later=None, cache=None) -> None:
     """Fill the standard-set columns of `table`: the Ngan error and E2 of every fit, the E2 of every
     E2-objective fit (`table.e2_records`), the errors of the Ngan et al. 2005 published params (as given and G, B
     rescaled) and both errors of the published fits after Ngan (`later`: (material, model, label, metric, params,
     where) tuples, into `table.later`). A fit made on the standard set brings its numbers in its record
     (`scored_on_standard_set`); only the others (subset fits, records of older versions) and the published params
-    are evaluated here, one sampling of its scoring set (`scoring_set`) per material that needs one."""
-    import jax.numpy as jnp
-
+    are evaluated here, one sampling of its scoring set (`scoring_set`) per material that needs one. With `cache`
+    (a `brdffit.report.cache.ScoreCache`) each evaluation is looked up first and written as it is made."""
     score = _scorer()
     later_of = {}
     for entry in later or ():
@@ -131,25 +130,53 @@ def evaluate(table: Table, materials, published: dict | None, stream=None, later
         if stream is not None:
             stream.write(f"\rscoring on the standard set: {i + 1}/{len(materials)} {mat.name:<30}")
             stream.flush()
-        mset = scoring_set(mat)
-        data = jnp.asarray(mat.sample(mset))
+        scores = _Scores(mat, score, cache)
         for model, rec in todo:
-            ngan, e2, _, _ = score(_model_values(model, rec["params"], mset), data, mset)
-            table.ngan[(mat.name, model)] = float(ngan)
-            table.e2[(mat.name, model)] = float(e2)
+            ngan, e2, _, _ = scores(model, rec["params"])
+            table.ngan[(mat.name, model)] = ngan
+            table.e2[(mat.name, model)] = e2
         for model, rec in todo_e2:
-            _, e2, _, _ = score(_model_values(model, rec["params"], mset), data, mset)
-            table.e2_fit[(mat.name, model)] = float(e2)
+            table.e2_fit[(mat.name, model)] = scores(model, rec["params"])[1]
         for model, params in pubs:
             pm = mat.name
-            ngan, _, gb, scale = score(_model_values(model, params, mset), data, mset)
-            table.published[(pm, model)] = float(ngan)
-            table.published_gb[(pm, model)] = float(gb)
-            table.channel_scale[(pm, model)] = tuple(float(s) for s in np.asarray(scale))
+            ngan, _, gb, scale = scores(model, params)
+            table.published[(pm, model)] = ngan
+            table.published_gb[(pm, model)] = gb
+            table.channel_scale[(pm, model)] = scale
             table.published_params[(pm, model)] = params
         for _, model, label, metric, params, where in later_here:
-            ngan, e2, _, _ = score(_model_values(model, params, mset), data, mset)
-            table.later[(mat.name, model, label)] = {"metric": metric, "ngan": float(ngan), "e2": float(e2),
+            ngan, e2, _, _ = scores(model, params)
+            table.later[(mat.name, model, label)] = {"metric": metric, "ngan": ngan, "e2": e2,
                                                      "params": params, "where": where}
     if stream is not None:
         stream.write("\n")
+
+
+class _Scores:
+    """(model, params) -> (Ngan error, E2, G-B-rescaled Ngan error, per-channel scale) of one material on its
+    scoring set; the set is sampled on the first value not found in the cache."""
+
+    def __init__(self, material, score, cache):
+        self.material, self.score, self.cache = material, score, cache
+        self.mset = self.data = None
+
+    def __call__(self, model: str, params: dict):
+        from brdffit.report import cache as rc
+
+        key = None
+        if self.cache is not None:
+            key = rc.item_key(what="score", model=model, params=params, set=scoring_set_name(self.material),
+                              data=rc.data_identity(self.material), code=rc.code_digest(rc.NUMERICS))
+            hit = self.cache.get(key)
+            if hit is not None:
+                return hit[0], hit[1], hit[2], tuple(hit[3:6])
+        if self.mset is None:
+            import jax.numpy as jnp
+
+            self.mset = scoring_set(self.material)
+            self.data = jnp.asarray(self.material.sample(self.mset))
+        ngan, e2, gb, scale = self.score(_model_values(model, params, self.mset), self.data, self.mset)
+        values = (float(ngan), float(e2), float(gb), *(float(v) for v in np.asarray(scale)))
+        if key is not None:
+            self.cache.put(key, values, material=self.material.name, model=model)
+        return values[0], values[1], values[2], tuple(values[3:6])
