@@ -39,7 +39,7 @@ from brdffit.fit import channels
 from brdffit.fit import space as fs
 from brdffit.fit.direct import DirectProblem
 from brdffit.fit.log_residual import LogProblem, every_kth_log_bin, log_target, refine_e2
-from brdffit.fit.solver import solver
+from brdffit.fit.solver import not_above_start, solver
 from brdffit.fit.varpro import Projection, Target, every_kth_bin, target
 from brdffit.measure import MeasurementSet, measurement_set
 from brdffit.measure_aniso import anisotropic_set
@@ -175,7 +175,8 @@ def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_ini
         throw=False,
     )
     ok = sol.result == optx.RESULTS.successful
-    return sol.value, proj.cost(sol.value, tg), sol.stats["num_steps"], ok, sol.state.descent_state.s_term
+    u, cost, worse = not_above_start(sol.value, proj.cost(sol.value, tg), u0, proj.cost(u0, tg))
+    return u, cost, sol.stats["num_steps"], ok & ~worse, sol.state.descent_state.s_term
 
 
 #: Löw E2 starts of the E2 stage's own besides the Ngan optimum (docs/fitting.md, "Löw E2 stage"): the best

@@ -32,7 +32,7 @@ import optimistix as optx
 
 from brdffit import metrics
 from brdffit.fit.direct import DirectProblem
-from brdffit.fit.solver import solver
+from brdffit.fit.solver import not_above_start, solver
 from brdffit.fit.varpro import Projection, compressed_residual, outer_sum
 from brdffit.measure import MeasurementSet
 
@@ -152,9 +152,11 @@ class LogProblem:
 
 
 def refine_e2(lp: LogProblem, z0, tg: LogTarget, ftol, xtol, max_steps):
-    """LM on E2 from z0 on `tg`: returns (z, steps, converged)."""
+    """LM on E2 from z0 on `tg`: returns (z, steps, converged); z0 itself (not converged) where the run ended at
+    a higher (or non-finite) E2 than its start (`brdffit.fit.solver.not_above_start`)."""
     lower, upper = lp.bounds()
     lm = solver(ftol, xtol, lower, upper)
     sol = optx.least_squares(lp.compressed_residual(), lm, z0, args=tg, max_steps=max_steps, throw=False)
-    z = sol.value
-    return z, sol.stats["num_steps"], sol.result == optx.RESULTS.successful
+    cost = lambda z: jnp.sum(lp.residual(z, tg) ** 2)  # noqa: E731
+    z, _, worse = not_above_start(sol.value, cost(sol.value), z0, cost(z0))
+    return z, sol.stats["num_steps"], (sol.result == optx.RESULTS.successful) & ~worse

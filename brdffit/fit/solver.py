@@ -149,3 +149,14 @@ def solver(ftol: float, xtol: float, lower=0.0, upper=1.0, s_init=None) -> Dampe
         descent=BoxDescent(lower, upper, s_init),
         search=_TrustRegion(high_cutoff=HIGH_CUTOFF, initial=INITIAL_STEP),
     )
+
+
+def not_above_start(z, cost, z0, cost0):
+    """(z, cost, False), or the start (z0, cost0, True) where the LM run ended above its start's cost (or at a
+    non-finite one). optimistix's trust-region test accepts a step the Gauss–Newton model predicts to *raise*
+    the cost when it rises by less than 0.01 of the predicted rise (possible for a step of JᵀJ + S, or one
+    clipped into the box); measured on NBRDF brass, SGD's blue channel, the E2 refinement
+    from the Ngan optimum climbed from 1.716e-4 to 2.203e-3 in 63 accepted steps and reported convergence
+    (docs/fitting.md, "Solver"). A run never returns worse than where it began; `converged` is then False."""
+    worse = ~(cost <= cost0) & jnp.isfinite(cost0)
+    return jnp.where(worse, z0, z), jnp.where(worse, cost0, cost), worse
