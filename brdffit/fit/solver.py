@@ -157,6 +157,8 @@ def not_above_start(z, cost, z0, cost0):
     the cost when it rises by less than 0.01 of the predicted rise (possible for a step of JᵀJ + S, or one
     clipped into the box); measured on NBRDF brass, SGD's blue channel, the E2 refinement
     from the Ngan optimum climbed from 1.716e-4 to 2.203e-3 in 63 accepted steps and reported convergence
-    (docs/fitting.md, "Solver"). A run never returns worse than where it began; `converged` is then False."""
-    worse = ~(cost <= cost0) & jnp.isfinite(cost0)
+    (docs/fitting.md, "Solver"). A run never returns worse than where it began; `converged` is then False.
+    "Above" means by more than rounding: 1e-9 of the start's cost, or COST_FLOOR at a zero-residual optimum (where
+    a polish that starts at the optimum ends a few ulps away)."""
+    worse = ~(cost <= cost0 + jnp.maximum(1e-9 * cost0, COST_FLOOR)) & jnp.isfinite(cost0)
     return jnp.where(worse, z0, z), jnp.where(worse, cost0, cost), worse
