@@ -73,11 +73,7 @@ def item_key(**fields) -> str:
 
 
 def _plain(x):
-    if isinstance(x, np.ndarray | np.generic):
-        return np.asarray(x).tolist()
-    if hasattr(x, "tolist"):  # a JAX array
-        return x.tolist()
-    return repr(x)
+    return x.tolist() if hasattr(x, "tolist") else repr(x)  # numpy and JAX arrays and scalars
 
 
 class ScoreCache:
@@ -98,6 +94,15 @@ class ScoreCache:
                     continue
         self.hits = 0
         self.new = 0
+
+    def get_or_make(self, make, about: dict, **fields) -> list[float]:
+        """The values keyed by `fields` (with the digest of `NUMERICS`), else `make()`'s, written with `about`."""
+        key = item_key(**fields, code=code_digest(NUMERICS))
+        hit = self.get(key)
+        if hit is None:
+            hit = [float(v) for v in make()]
+            self.put(key, hit, **about)
+        return hit
 
     def get(self, key: str) -> list[float] | None:
         v = self._values.get(key)
@@ -125,6 +130,15 @@ class RenderCache:
         self.dir = Path(directory) / "renders"
         self.hits = 0
         self.new = 0
+
+    def get_or_make(self, make, **fields) -> np.ndarray:
+        """The image keyed by `fields` (with the digest of `RENDERED`), else `make()`'s, written."""
+        key = item_key(**fields, code=code_digest(RENDERED))
+        img = self.get(key)
+        if img is None:
+            img = make()
+            self.put(key, img)
+        return img
 
     def get(self, key: str) -> np.ndarray | None:
         path = self.dir / f"{key}.npy"

@@ -15,6 +15,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from brdffit.report.cache import data_identity
+
 DPI = 100
 _PALETTE = (
     "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
@@ -344,22 +346,11 @@ def material_spheres(material, records, path, size: int, spp: int | None, lighti
     from brdffit.render.scene import from_measured, from_result
 
     def sphere(what: dict, surface):
-        key = None
-        if cache is not None:
-            from brdffit.report import cache as rc
-
-            key = rc.item_key(what="sphere", surface=what, lighting=lighting, size=size, spp=spp,
-                              target=compare.TARGET_NOISE, max_spp=compare.SPHERE_MAX_SPP,
-                              code=rc.code_digest(rc.RENDERED))
-            hit = cache.get(key)
-            if hit is not None:
-                return hit
-        img = compare.render_sphere(surface(), lighting, size, spp)
-        if key is not None:
-            cache.put(key, img)
-        return img
-
-    from brdffit.report.cache import data_identity
+        make = lambda: compare.render_sphere(surface(), lighting, size, spp)  # noqa: E731
+        if cache is None:
+            return make()
+        return cache.get_or_make(make, what="sphere", surface=what, lighting=lighting, size=size, spp=spp,
+                                 target=compare.TARGET_NOISE, max_spp=compare.SPHERE_MAX_SPP)
 
     ref = sphere({"data": data_identity(material), "tangent_angle": float(getattr(material, "tangent_angle", 0.0))},
                  lambda: from_measured(material))

@@ -161,22 +161,21 @@ class _Scores:
         self.mset = self.data = None
 
     def __call__(self, model: str, params: dict):
-        from brdffit.report import cache as rc
+        def make():
+            if self.mset is None:
+                import jax.numpy as jnp
 
-        key = None
-        if self.cache is not None:
-            key = rc.item_key(what="score", model=model, params=params, set=scoring_set_name(self.material),
-                              data=rc.data_identity(self.material), code=rc.code_digest(rc.NUMERICS))
-            hit = self.cache.get(key)
-            if hit is not None:
-                return hit[0], hit[1], hit[2], tuple(hit[3:6])
-        if self.mset is None:
-            import jax.numpy as jnp
+                self.mset = scoring_set(self.material)
+                self.data = jnp.asarray(self.material.sample(self.mset))
+            ngan, e2, gb, scale = self.score(_model_values(model, params, self.mset), self.data, self.mset)
+            return (float(ngan), float(e2), float(gb), *(float(v) for v in np.asarray(scale)))
 
-            self.mset = scoring_set(self.material)
-            self.data = jnp.asarray(self.material.sample(self.mset))
-        ngan, e2, gb, scale = self.score(_model_values(model, params, self.mset), self.data, self.mset)
-        values = (float(ngan), float(e2), float(gb), *(float(v) for v in np.asarray(scale)))
-        if key is not None:
-            self.cache.put(key, values, material=self.material.name, model=model)
-        return values[0], values[1], values[2], tuple(values[3:6])
+        if self.cache is None:
+            v = make()
+        else:
+            from brdffit.report.cache import data_identity
+
+            v = self.cache.get_or_make(make, {"material": self.material.name, "model": model}, what="score",
+                                       model=model, params=params, set=scoring_set_name(self.material),
+                                       data=data_identity(self.material))
+        return v[0], v[1], v[2], tuple(v[3:6])
