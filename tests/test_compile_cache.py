@@ -45,7 +45,12 @@ def test_second_run_loads_the_fit_program_from_the_cache(tmp_path):
     assert hits1 == 0 and any(e.startswith("jit_batch") for e in entries), entries  # the fit program was written
     second, hits2, doc2 = _report(tmp_path, "b", cache)
     assert hits2 >= 1  # ... and loaded, not compiled again
-    assert sorted(p.name for p in cache.iterdir()) == entries  # nothing new had to be compiled and written
+    after = sorted(p.name for p in cache.iterdir())
+    # the fit program was not compiled and written again; a small program (a score) whose first compilation
+    # took just under MIN_COMPILE_SECONDS may be written by the second run, so only the first run's entries and
+    # the fit programs are compared
+    assert set(entries) <= set(after), (entries, after)
+    assert [e for e in after if e.startswith("jit_batch")] == [e for e in entries if e.startswith("jit_batch")]
     assert second["params"] == first["params"] and second["error"] == first["error"]
     # the report's timing says that its programs came from the cache (so its seconds are not a cold build's)
     assert "loaded from the compilation cache" not in doc1
