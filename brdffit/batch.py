@@ -205,6 +205,7 @@ def run_fits(
     model_configs: dict | None = None,
     overwrite: bool = False,
     skip_damaged: bool = False,
+    ngan_fits=None,
 ) -> Written:
     """Fit every model to every material; append each record to `out` as soon as its batch finishes.
 
@@ -215,6 +216,10 @@ def run_fits(
     own FitConfig (the others use `config`); materials are sampled once per distinct pair of measurement
     sets. Bad inputs are skipped and listed in the result's `skipped` (and on `stream`). Returns the records
     written by this call.
+
+    `ngan_fits` (a results file, for fits with the Löw E2 objective): where it holds a pair's fit made with the
+    same settings but the Ngan objective, the E2 stage starts from that fit instead of making it again
+    (`_ngan_starts`; the record's `iterations` then add the Ngan fit's, its `seconds` are the E2 stage's).
     """
     import jax
 
@@ -267,16 +272,46 @@ def run_fits(
                 progress.done += len(group) - len(ok)
                 if not ok:
                     continue
-                data_c = np.stack([sampled[sets][m.name][0] for m in ok])
-                data_f = np.stack([sampled[sets][m.name][1] for m in ok])
-                for res in fit_sampled(ok, data_c, data_f, model, cfg):
-                    rec = {**res.to_json(), "settings": fit_settings(cfg)}
-                    results_io.append_result(out, rec)
-                    written.append(rec)
-                    progress.step(1, f"{model:<18} {res.material:<28} error {res.error:.4g}")
+                starts = _ngan_starts(ngan_fits, model, cfg, ok)
+                for part in ([m for m in ok if m.name in starts], [m for m in ok if m.name not in starts]):
+                    if not part:
+                        continue
+                    data_c = np.stack([sampled[sets][m.name][0] for m in part])
+                    data_f = np.stack([sampled[sets][m.name][1] for m in part])
+                    ngan = [starts[m.name] for m in part] if part[0].name in starts else None
+                    res_all = fit_sampled(part, data_c, data_f, model, cfg,
+                                          ngan_params=None if ngan is None else [r["params"] for r in ngan])
+                    for i, res in enumerate(res_all):
+                        if ngan is not None:
+                            res.iterations += int(ngan[i].get("iterations", 0))
+                        rec = {**res.to_json(), "settings": fit_settings(cfg)}
+                        results_io.append_result(out, rec)
+                        written.append(rec)
+                        progress.step(1, f"{model:<18} {res.material:<28} error {res.error:.4g}")
     if bad and len(bad) == len(materials):
         raise DataError(f"no usable input: {len(written.skipped)} skipped (named above); nothing was fitted")
     return written
+
+
+def _ngan_starts(ngan_fits, model: str, cfg: FitConfig, materials) -> dict:
+    """{material name: record} of the Ngan fits in the file `ngan_fits` that an E2 fit of `model` with `cfg` may
+    start from: made with `cfg`'s settings but the Ngan objective (the version may differ, as on resume), with
+    params that map back to the model's box coordinates (`brdffit.fit.space.coordinates_of`)."""
+    from dataclasses import replace
+
+    from brdffit.fit.space import coordinates_of
+
+    if ngan_fits is None or cfg.metric != "low-e2" or not Path(ngan_fits).is_file():
+        return {}
+    want = _comparable(fit_settings(replace(cfg, metric="ngan")))
+    names = {m.name for m in materials}
+    space = get_model(model).fit_space()
+    out = {}
+    for r in results_io.read_results(ngan_fits):
+        if (r.get("model") == model and r.get("material") in names and "settings" in r
+                and _comparable(r["settings"]) == want and coordinates_of(space, r["params"]) is not None):
+            out[r["material"]] = r  # the latest line of a pair wins
+    return out
 
 
 def _sample_each(chunk, cfg: FitConfig, bad: set, skipped: list, stream) -> dict:

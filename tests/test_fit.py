@@ -157,6 +157,41 @@ def test_low_e2_objective_refines_from_ngan_optimum():
     assert e2(low) < e2(ngan)
     assert low["error"] >= ngan["error"] * (1 - 1e-9)  # and the Ngan error can only get worse
     assert "minimised low-e2" in low["notes"]
+    # started from that Ngan fit, the E2 stage alone gives the same fit (the Ngan stage is not made again)
+    e2cfg = dataclasses.replace(SMALL_CFG, metric="low-e2")
+    again = fit_arrays("ggx", data_c, data_f, SMALL_C, SMALL, e2cfg, ngan_params=[ngan["params"]])[0]
+    assert again["params"] == low["params"] and again["e2"] == low["e2"]
+    assert again["iterations"] == low["iterations"] - ngan["iterations"]
+    with pytest.raises(FitError, match="one Ngan fit per material"):
+        fit_arrays("ggx", data_c, data_f, SMALL_C, SMALL, SMALL_CFG, ngan_params=[ngan["params"]])
+
+
+def test_e2_fits_start_from_ngan_fits_made_with_the_same_settings(tmp_path):
+    """`run_fits(..., ngan_fits=FILE)` (the report's E2 fits): a pair whose Ngan fit in FILE was made with the same
+    settings gets the same record as a fit from scratch, with the Ngan fit's iterations added; a Ngan fit made
+    with other settings, or of a reparametrised space (Lafortune's ψ), is not used."""
+    from brdffit.batch import _ngan_starts, run_fits
+    from brdffit.data.sources import load_materials
+    from brdffit.fit.space import coordinates_of
+
+    e2cfg = dataclasses.replace(SMALL_CFG, metric="low-e2")
+    spec = ["synthetic:chalk"]
+    ngan = run_fits(spec, ["ggx"], tmp_path / "ngan.jsonl", config=SMALL_CFG)[0]
+    started = run_fits(spec, ["ggx"], tmp_path / "a.jsonl", config=e2cfg, ngan_fits=tmp_path / "ngan.jsonl")[0]
+    scratch = run_fits(spec, ["ggx"], tmp_path / "b.jsonl", config=e2cfg)[0]
+    for key in ("params", "error", "e2", "iterations", "converged", "notes"):
+        assert started[key] == scratch[key], key
+    assert started["iterations"] > ngan["iterations"]
+    mats = load_materials(spec)
+    assert set(_ngan_starts(tmp_path / "ngan.jsonl", "ggx", e2cfg, mats)) == {"chalk"}
+    other = dataclasses.replace(e2cfg, max_steps=e2cfg.max_steps + 1)
+    assert _ngan_starts(tmp_path / "ngan.jsonl", "ggx", other, mats) == {}
+    assert _ngan_starts(tmp_path / "none.jsonl", "ggx", e2cfg, mats) == {}
+    lafortune = get_model("lafortune")
+    assert coordinates_of(lafortune.fit_space(), lafortune.defaults()) is None
+    sgd = get_model("sgd")
+    u = coordinates_of(sgd.fit_space(), {k: np.asarray(v).tolist() for k, v in sgd.defaults().items()})
+    assert u.shape == (24,) and np.all((u >= 0) & (u <= 1))
 
 
 def test_low_e2_has_starts_of_its_own(nbrdf_dir, published_dir):

@@ -232,17 +232,21 @@ def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, 
 
 
 def _one_fitter(model: Model, config: FitConfig):
-    """fit(data_c (Nc,3), data_f (N,3), mset_c, mset_f) -> (u, steps, converged, params) of one material: the
-    start grid, LM from its best points on the coarse set, the polish on the full set (docs/fitting.md)."""
+    """fit(data_c (Nc,3), data_f (N,3), mset_c, mset_f, u_ngan=None) -> (u, steps, converged, params) of one
+    material: the start grid, LM from its best points on the coarse set, the polish on the full set
+    (docs/fitting.md). With `u_ngan` (the box coordinates of this config's Ngan fit, made earlier) the Ngan stage
+    is that point and only Löw's E2 stage runs (`metric="low-e2"`)."""
     space = fs.fit_space(model)
     grid = start_grid(space, config)
     n_starts = space.n_starts if config.n_starts is None else config.n_starts
     d = grid.shape[1]
 
-    def one(data_c, data_f, mset_c, mset_f):
+    def one(data_c, data_f, mset_c, mset_f, u_ngan=None):
         proj = projection(model)
         tg_c, tg_f = target(mset_c, data_c), target(mset_f, data_f)
-        if d == 0:
+        if u_ngan is not None:
+            u, n, conv = u_ngan, jnp.asarray(0), jnp.asarray(True)
+        elif d == 0:
             u, n, conv = jnp.zeros((0,)), jnp.asarray(0), jnp.asarray(True)
         else:
             g = jnp.asarray(grid)
@@ -278,9 +282,13 @@ def _separable_fitter(model: Model, config: FitConfig):
     channels fitted apart with the model's channel model (brdffit.fit.channels), then assembled."""
     fit_channel = _one_fitter(channels.channel_model(model), config)
 
-    def one(data_c, data_f, mset_c, mset_f):
+    def one(data_c, data_f, mset_c, mset_f, u_ngan=None):
         per = (channels.split_channels(data_c), channels.split_channels(data_f))
-        us, ns, convs, ps = jax.lax.map(lambda d: fit_channel(d[0], d[1], mset_c, mset_f), per)
+        if u_ngan is None:
+            us, ns, convs, ps = jax.lax.map(lambda d: fit_channel(d[0], d[1], mset_c, mset_f), per)
+        else:  # the channels' coordinates of the joint u (param-major, channel-minor; `channels.assemble`)
+            per = per + (jnp.reshape(u_ngan, (-1, 3)).T,)
+            us, ns, convs, ps = jax.lax.map(lambda d: fit_channel(d[0], d[1], mset_c, mset_f, d[2]), per)
         u, params = channels.assemble(us, ps)
         return u, jnp.sum(ns), jnp.all(convs), params
 
@@ -288,18 +296,19 @@ def _separable_fitter(model: Model, config: FitConfig):
 
 
 @functools.lru_cache(maxsize=64)
-def _batch_fitter(model_name: str, config: FitConfig):
-    """The jitted batch fit of one model, compiled once per (model, config, data shapes).
+def _batch_fitter(model_name: str, config: FitConfig, from_ngan: bool = False):
+    """The jitted batch fit of one model, compiled once per (model, config, from_ngan, data shapes).
 
-    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f) -> (u, steps, converged, params, (Ngan error, E2)).
+    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f[, u_ngan (M, n)]) -> (u, steps, converged,
+    params, (Ngan error, E2)); `u_ngan` (with `from_ngan`): the Ngan fits the E2 stage starts from.
     The measurement sets are arguments, not closed-over constants, so they are not baked into the program.
     """
     model = get_model(model_name)
     space = fs.fit_space(model)
     fit_one = _separable_fitter(model, config) if space.separable else _one_fitter(model, config)
 
-    def one(data_c, data_f, mset_c, mset_f):
-        u, n, conv, params = fit_one(data_c, data_f, mset_c, mset_f)
+    def one(data_c, data_f, mset_c, mset_f, u_ngan=None):
+        u, n, conv, params = fit_one(data_c, data_f, mset_c, mset_f, u_ngan)
         # the table's number: recomputed from the final params through the model's own eval (not the residual)
         # and Löw's E2 on the same set and values, so that a report needs no second pass over the fits
         values = model.eval(model.params_from(params), mset_f.wi, mset_f.wo)
@@ -310,6 +319,14 @@ def _batch_fitter(model_name: str, config: FitConfig):
         if len(jax.devices()) > 1:  # vmap, so the sharded material axis is partitioned across devices
             return jax.vmap(one, in_axes=(0, 0, None, None))(data_c, data_f, mset_c, mset_f)
         return jax.lax.map(lambda d: one(d[0], d[1], mset_c, mset_f), (data_c, data_f))
+
+    def batch_from_ngan(data_c, data_f, mset_c, mset_f, u_ngan):
+        if len(jax.devices()) > 1:
+            return jax.vmap(one, in_axes=(0, 0, None, None, 0))(data_c, data_f, mset_c, mset_f, u_ngan)
+        return jax.lax.map(lambda d: one(d[0], d[1], mset_c, mset_f, d[2]), (data_c, data_f, u_ngan))
+
+    if from_ngan:
+        return jax.jit(batch_from_ngan), space
 
     return jax.jit(batch), space
 
@@ -340,12 +357,15 @@ def fit_arrays(
     mset_coarse: MeasurementSet,
     mset_full: MeasurementSet,
     config: FitConfig = FitConfig(),
+    ngan_params: Sequence[dict] | None = None,
 ) -> list[dict]:
     """Fit one model to a batch of materials given their values on the coarse and full sets.
 
     data_coarse (M, Nc, 3), data_full (M, N, 3): NaN marks invalid bins. Returns one dict per material with
     `params` (plain floats / RGB lists), `error` (Ngan error), `e2` (Löw E2, both on the full set),
-    `iterations`, `converged`, `at_bound`, `notes`.
+    `iterations`, `converged`, `at_bound`, `notes`. `ngan_params` (with `metric="low-e2"`): per material the
+    params of the Ngan fit made earlier with this config's Ngan objective, which the E2 stage then starts from
+    instead of fitting it again (docs/fitting.md, "Löw E2 stage"); their `iterations` are the E2 stage's.
     """
     require_x64("the fitter (brdffit.fit.fit_arrays)")
     model = get_model(model_name)
@@ -358,10 +378,18 @@ def fit_arrays(
     for i in range(m):
         if not np.any(np.asarray(metrics.valid_mask(data_full[i]))):
             raise FitError(f"material #{i}: every bin of the data is invalid (negative or non-finite)")
-    fitter, space = _batch_fitter(model_name, config)
+    fitter, space = _batch_fitter(model_name, config, ngan_params is not None)
     dc = _device_put_batch(_pad_batch(data_coarse, m))
     dfull = _device_put_batch(_pad_batch(data_full, m))
-    u, steps, conv, params, (errors, e2s) = jax.block_until_ready(fitter(dc, dfull, mset_coarse, mset_full))
+    args = (dc, dfull, mset_coarse, mset_full)
+    if ngan_params is not None:
+        if config.metric != "low-e2" or len(ngan_params) != m:
+            raise FitError("ngan_params: one Ngan fit per material, for a fit with metric 'low-e2'")
+        u0 = [fs.coordinates_of(space, p) for p in ngan_params]
+        if any(x is None for x in u0):
+            raise FitError(f"model {model_name!r}: a Ngan fit's params do not map to its box coordinates")
+        args += (_device_put_batch(_pad_batch(np.stack(u0), m)),)
+    u, steps, conv, params, (errors, e2s) = jax.block_until_ready(fitter(*args))
     u, steps, conv, errors, e2s = (np.asarray(a)[:m] for a in (u, steps, conv, errors, e2s))
     params = {k: np.asarray(v)[:m] for k, v in params.items()}
     out = []
@@ -406,12 +434,14 @@ def sample_materials(materials: Sequence, config: FitConfig = FitConfig()):
     return data_c, data_f
 
 
-def fit_sampled(materials: Sequence, data_c, data_f, model_name: str, config: FitConfig = FitConfig()):
-    """Fit `model_name` to materials already sampled by `sample_materials`; returns FitResults."""
+def fit_sampled(materials: Sequence, data_c, data_f, model_name: str, config: FitConfig = FitConfig(),
+                ngan_params: Sequence[dict] | None = None):
+    """Fit `model_name` to materials already sampled by `sample_materials`; returns FitResults (`ngan_params`:
+    as for `fit_arrays`)."""
     enable_x64()
     mset_c, mset_f = config_sets(config)
     t0 = time.perf_counter()
-    rows = fit_arrays(model_name, data_c, data_f, mset_c, mset_f, config)
+    rows = fit_arrays(model_name, data_c, data_f, mset_c, mset_f, config, ngan_params)
     seconds = (time.perf_counter() - t0) / len(materials)
     return [
         FitResult(material=mat.name, model=model_name, seconds=seconds, source=mat.source, **row)

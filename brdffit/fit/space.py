@@ -86,6 +86,23 @@ def space_shape(space: FitSpace, u) -> dict:
     return space.to_shape(values)
 
 
+def coordinates_of(space: FitSpace, params: dict) -> np.ndarray | None:
+    """The box coordinates of a fit's params (the inverse of `space_shape`), or None where the space's coordinates
+    are not the model's params (a reparametrisation such as Lafortune's ψ) or do not give them back to 1e-12."""
+    u = []
+    for p, c in coordinates(space):
+        if p.name not in params:
+            return None
+        v = np.asarray(params[p.name], dtype=np.float64)
+        u.append(from_param(p, float(v[c] if c is not None else v)))
+    u = np.asarray(u)
+    back = space_shape(space, jnp.asarray(u))
+    for name, v in back.items():
+        if name not in params or not np.allclose(np.asarray(v), np.asarray(params[name]), rtol=1e-12, atol=1e-300):
+            return None
+    return u
+
+
 def _tie_matrix(space: FitSpace) -> np.ndarray:
     """(n_coordinates, n_params) 0/1: the coordinates of each fit param (an RGB param's three share one)."""
     coords = coordinates(space)

@@ -316,7 +316,8 @@ def build_report(
         e2_cfg = dataclasses.replace(config, metric="low-e2")
         written += run_fits(specs, e2_models, out / E2_FITS, resume=True, config=e2_cfg, stream=stream,
                             model_configs={k: dataclasses.replace(c, metric="low-e2")
-                                           for k, c in model_configs(e2_models, quick).items()})
+                                           for k, c in model_configs(e2_models, quick).items()},
+                            ngan_fits=out_jsonl)  # each E2 fit starts from the Ngan fit just made
     t_fit = time.perf_counter() - t0
     table = _load_table(out_jsonl, materials, models, out / E2_FITS, e2_models)
     missing = [(m, k) for m in table.materials for k in models if (m, k) not in table.records]
