@@ -252,6 +252,7 @@ def run_fits(
     if resume and done:
         stream.write(f"resuming: {len(done)} fits already in {out}, {total} to go\n")
     written = Written(skipped=skipped)
+    ngan_records = _latest_records(ngan_fits)
     bad: set[str] = set()  # names of materials found unusable while sampling
     for start in range(0, len(materials), batch_size):
         chunk = materials[start : start + batch_size]
@@ -272,7 +273,7 @@ def run_fits(
                 progress.done += len(group) - len(ok)
                 if not ok:
                     continue
-                starts = _ngan_starts(ngan_fits, model, cfg, ok)
+                starts = _ngan_starts(ngan_records, model, cfg, ok)
                 for part in ([m for m in ok if m.name in starts], [m for m in ok if m.name not in starts]):
                     if not part:
                         continue
@@ -293,24 +294,31 @@ def run_fits(
     return written
 
 
-def _ngan_starts(ngan_fits, model: str, cfg: FitConfig, materials) -> dict:
-    """{material name: record} of the Ngan fits in the file `ngan_fits` that an E2 fit of `model` with `cfg` may
-    start from: made with `cfg`'s settings but the Ngan objective (the version may differ, as on resume), with
+def _latest_records(path) -> dict:
+    """{(material, model): record} of a results file, the latest line of a pair winning ({} without a file)."""
+    if path is None or not Path(path).is_file():
+        return {}
+    return {(r.get("material"), r.get("model")): r for r in results_io.read_results(path)}
+
+
+def _ngan_starts(ngan_records: dict, model: str, cfg: FitConfig, materials) -> dict:
+    """{material name: record} of the Ngan fits (`_latest_records` of a file) that an E2 fit of `model` with `cfg`
+    may start from: made with `cfg`'s settings but the Ngan objective (the version may differ, as on resume), with
     params that map back to the model's box coordinates (`brdffit.fit.space.coordinates_of`)."""
     from dataclasses import replace
 
     from brdffit.fit.space import coordinates_of
 
-    if ngan_fits is None or cfg.metric != "low-e2" or not Path(ngan_fits).is_file():
+    if cfg.metric != "low-e2":
         return {}
     want = _comparable(fit_settings(replace(cfg, metric="ngan")))
-    names = {m.name for m in materials}
     space = get_model(model).fit_space()
     out = {}
-    for r in results_io.read_results(ngan_fits):
-        if (r.get("model") == model and r.get("material") in names and "settings" in r
-                and _comparable(r["settings"]) == want and coordinates_of(space, r["params"]) is not None):
-            out[r["material"]] = r  # the latest line of a pair wins
+    for m in materials:
+        r = ngan_records.get((m.name, model))
+        if r and "settings" in r and _comparable(r["settings"]) == want:
+            if coordinates_of(space, r["params"]) is not None:
+                out[m.name] = r
     return out
 
 

@@ -170,7 +170,7 @@ def test_e2_fits_start_from_ngan_fits_made_with_the_same_settings(tmp_path):
     """`run_fits(..., ngan_fits=FILE)` (the report's E2 fits): a pair whose Ngan fit in FILE was made with the same
     settings gets the same record as a fit from scratch, with the Ngan fit's iterations added; a Ngan fit made
     with other settings, or of a reparametrised space (Lafortune's ψ), is not used."""
-    from brdffit.batch import _ngan_starts, run_fits
+    from brdffit.batch import _latest_records, _ngan_starts, run_fits
     from brdffit.data.sources import load_materials
     from brdffit.fit.space import coordinates_of
 
@@ -183,10 +183,12 @@ def test_e2_fits_start_from_ngan_fits_made_with_the_same_settings(tmp_path):
         assert started[key] == scratch[key], key
     assert started["iterations"] > ngan["iterations"]
     mats = load_materials(spec)
-    assert set(_ngan_starts(tmp_path / "ngan.jsonl", "ggx", e2cfg, mats)) == {"chalk"}
+    records = _latest_records(tmp_path / "ngan.jsonl")
+    assert set(_ngan_starts(records, "ggx", e2cfg, mats)) == {"chalk"}
     other = dataclasses.replace(e2cfg, max_steps=e2cfg.max_steps + 1)
-    assert _ngan_starts(tmp_path / "ngan.jsonl", "ggx", other, mats) == {}
-    assert _ngan_starts(tmp_path / "none.jsonl", "ggx", e2cfg, mats) == {}
+    assert _ngan_starts(records, "ggx", other, mats) == {}
+    assert _ngan_starts(records, "ggx", SMALL_CFG, mats) == {}  # not an E2 fit
+    assert _latest_records(tmp_path / "none.jsonl") == {} and _latest_records(None) == {}
     lafortune = get_model("lafortune")
     assert coordinates_of(lafortune.fit_space(), lafortune.defaults()) is None
     sgd = get_model("sgd")
