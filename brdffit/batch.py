@@ -274,12 +274,13 @@ def run_fits(
                 if not ok:
                     continue
                 starts = _ngan_starts(ngan_records, model, cfg, ok)
-                for part in ([m for m in ok if m.name in starts], [m for m in ok if m.name not in starts]):
+                started = [m for m in ok if m.name in starts]
+                for part, ngan in ((started, [starts[m.name] for m in started]),
+                                   ([m for m in ok if m.name not in starts], None)):
                     if not part:
                         continue
                     data_c = np.stack([sampled[sets][m.name][0] for m in part])
                     data_f = np.stack([sampled[sets][m.name][1] for m in part])
-                    ngan = [starts[m.name] for m in part] if part[0].name in starts else None
                     res_all = fit_sampled(part, data_c, data_f, model, cfg,
                                           ngan_params=None if ngan is None else [r["params"] for r in ngan])
                     for i, res in enumerate(res_all):

@@ -283,12 +283,10 @@ def _separable_fitter(model: Model, config: FitConfig):
     fit_channel = _one_fitter(channels.channel_model(model), config)
 
     def one(data_c, data_f, mset_c, mset_f, u_ngan=None):
-        per = (channels.split_channels(data_c), channels.split_channels(data_f))
-        if u_ngan is None:
-            us, ns, convs, ps = jax.lax.map(lambda d: fit_channel(d[0], d[1], mset_c, mset_f), per)
-        else:  # the channels' coordinates of the joint u (param-major, channel-minor; `channels.assemble`)
-            per = per + (jnp.reshape(u_ngan, (-1, 3)).T,)
-            us, ns, convs, ps = jax.lax.map(lambda d: fit_channel(d[0], d[1], mset_c, mset_f, d[2]), per)
+        # with u_ngan: the channels' coordinates of the joint u (param-major, channel-minor; `channels.assemble`)
+        u_per = None if u_ngan is None else jnp.reshape(u_ngan, (-1, 3)).T
+        per = (channels.split_channels(data_c), channels.split_channels(data_f), u_per)
+        us, ns, convs, ps = jax.lax.map(lambda d: fit_channel(d[0], d[1], mset_c, mset_f, d[2]), per)
         u, params = channels.assemble(us, ps)
         return u, jnp.sum(ns), jnp.all(convs), params
 
@@ -296,11 +294,11 @@ def _separable_fitter(model: Model, config: FitConfig):
 
 
 @functools.lru_cache(maxsize=64)
-def _batch_fitter(model_name: str, config: FitConfig, from_ngan: bool = False):
-    """The jitted batch fit of one model, compiled once per (model, config, from_ngan, data shapes).
+def _batch_fitter(model_name: str, config: FitConfig):
+    """The jitted batch fit of one model, compiled once per (model, config, data shapes, with or without u_ngan).
 
-    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f[, u_ngan (M, n)]) -> (u, steps, converged,
-    params, (Ngan error, E2)); `u_ngan` (with `from_ngan`): the Ngan fits the E2 stage starts from.
+    Signature: (data_c (M,Nc,3), data_f (M,N,3), mset_c, mset_f, u_ngan (M, n) or None) -> (u, steps, converged,
+    params, (Ngan error, E2)); `u_ngan`: the Ngan fits the E2 stage starts from (None: fit them).
     The measurement sets are arguments, not closed-over constants, so they are not baked into the program.
     """
     model = get_model(model_name)
@@ -315,18 +313,10 @@ def _batch_fitter(model_name: str, config: FitConfig, from_ngan: bool = False):
         error = metrics.ngan_error(values, data_f, mset_f)
         return u, n, conv, params, (error, metrics.low_e2(values, data_f, mset_f))
 
-    def batch(data_c, data_f, mset_c, mset_f):
+    def batch(data_c, data_f, mset_c, mset_f, u_ngan):
         if len(jax.devices()) > 1:  # vmap, so the sharded material axis is partitioned across devices
-            return jax.vmap(one, in_axes=(0, 0, None, None))(data_c, data_f, mset_c, mset_f)
-        return jax.lax.map(lambda d: one(d[0], d[1], mset_c, mset_f), (data_c, data_f))
-
-    def batch_from_ngan(data_c, data_f, mset_c, mset_f, u_ngan):
-        if len(jax.devices()) > 1:
             return jax.vmap(one, in_axes=(0, 0, None, None, 0))(data_c, data_f, mset_c, mset_f, u_ngan)
         return jax.lax.map(lambda d: one(d[0], d[1], mset_c, mset_f, d[2]), (data_c, data_f, u_ngan))
-
-    if from_ngan:
-        return jax.jit(batch_from_ngan), space
 
     return jax.jit(batch), space
 
@@ -378,18 +368,18 @@ def fit_arrays(
     for i in range(m):
         if not np.any(np.asarray(metrics.valid_mask(data_full[i]))):
             raise FitError(f"material #{i}: every bin of the data is invalid (negative or non-finite)")
-    fitter, space = _batch_fitter(model_name, config, ngan_params is not None)
+    fitter, space = _batch_fitter(model_name, config)
     dc = _device_put_batch(_pad_batch(data_coarse, m))
     dfull = _device_put_batch(_pad_batch(data_full, m))
-    args = (dc, dfull, mset_coarse, mset_full)
+    u_ngan = None
     if ngan_params is not None:
         if config.metric != "low-e2" or len(ngan_params) != m:
             raise FitError("ngan_params: one Ngan fit per material, for a fit with metric 'low-e2'")
         u0 = [fs.coordinates_of(space, p) for p in ngan_params]
         if any(x is None for x in u0):
             raise FitError(f"model {model_name!r}: a Ngan fit's params do not map to its box coordinates")
-        args += (_device_put_batch(_pad_batch(np.stack(u0), m)),)
-    u, steps, conv, params, (errors, e2s) = jax.block_until_ready(fitter(*args))
+        u_ngan = _device_put_batch(_pad_batch(np.stack(u0), m))
+    u, steps, conv, params, (errors, e2s) = jax.block_until_ready(fitter(dc, dfull, mset_coarse, mset_full, u_ngan))
     u, steps, conv, errors, e2s = (np.asarray(a)[:m] for a in (u, steps, conv, errors, e2s))
     params = {k: np.asarray(v)[:m] for k, v in params.items()}
     out = []
