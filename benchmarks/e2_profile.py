@@ -7,7 +7,8 @@ spend their time").
 2. One LM step of the E2 stage on the full set, in parts: `LogProblem.normal_equations` (moments of the log
    residual's columns), the model pass it contains (`Projection.lobes_and_tangents`: value and one tangent per
    coordinate) and the Ngan stage's projected cost, each compiled once and timed as the median of 5 runs. A
-   channel-separable model (SGD) is timed as the engine fits it: its one-channel model.
+   channel-separable model (SGD) is timed as the engine fits it: its channel model, whose E2 problem has one
+   channel (brdffit.fit.log_residual), beside the same problem as three equal channels.
 
 Usage (the report's config for the costly models: coarse (1, 4, 8), polish on (1, 2, 2)):
 
@@ -68,21 +69,27 @@ def step(material, model_name: str, config) -> None:
     _, mset = config_sets(config)
     data = jnp.asarray(material.sample(mset))
     model = get_model(model_name)
-    if model.fit_space().separable:  # as the engine fits it: channel 0's one-channel problem
+    separable = model.fit_space().separable
+    if separable:  # as the engine fits it: channel 0's channel model (equal channels)
         model = channels.channel_model(model)
         data = channels.split_channels(data)[0]
     proj = projection(model)
     grid = start_grid(model.fit_space(), config)
     u = jnp.asarray(grid[len(grid) // 2])
     tg = target(mset, data)
-    lp = LogProblem(proj, albedo_names(model))
-    lt = log_target(mset, data)
+    n_ch = 1 if separable else 3  # the engine's E2 problem: one channel for a channel model
+    lp = LogProblem(proj, albedo_names(model), n_ch)
+    lt = log_target(mset, data, n_ch)
     z = lp.start(u, named_params(proj, u, tg))
     parts = [
-        ("E2 step: normal equations", jax.jit(lambda z: lp.normal_equations(z, lt)), z),
+        (f"E2 step: normal equations ({n_ch} ch)", jax.jit(lambda z: lp.normal_equations(z, lt)), z),
         ("  its model pass: lobes + tangents", jax.jit(lambda u: proj.lobes_and_tangents(u, lt.wi, lt.wo)), u),
         ("Ngan stage: projected cost", jax.jit(lambda u: proj.cost(u, tg)), u),
     ]
+    if separable:  # the three-channel problem of the same equal channels, for comparison
+        lp3, lt3 = LogProblem(proj, albedo_names(model)), log_target(mset, data)
+        z3 = lp3.start(u, named_params(proj, u, tg))
+        parts.insert(1, ("E2 step: the same as 3 equal channels", jax.jit(lambda z: lp3.normal_equations(z, lt3)), z3))
     print(f"\none step on {mset.wi.shape[0]} bins ({material.name}, {model.name}, {lp.p} coordinates, "
           f"{lp.n - lp.p} albedo coordinates in E2):")
     for label, fn, x in parts:

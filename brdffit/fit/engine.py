@@ -184,7 +184,8 @@ def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_ini
 E2_STARTS = 2
 
 
-def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, mset_f, config: FitConfig):
+def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, mset_f, config: FitConfig,
+            n_channels: int = 3):
     """Löw's E2 fit after the Ngan fit (brdffit.fit.log_residual); returns (params, steps, converged).
 
     The refinement from the Ngan optimum (u, params) on the full set is always made. E2 has minima the Ngan
@@ -193,9 +194,10 @@ def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, 
     points (local minima first) and the Ngan optimum are refined on the coarse set. Only where one of those ends
     lower than the Ngan optimum's there is a second full-set refinement, from it; the lower E2 of the two is
     kept (so the result is never above the refinement from the Ngan optimum alone). `tg_c` is the Ngan stage's
-    coarse target (for the grid points' albedos)."""
-    lp = LogProblem(proj, albedo_names(proj.model))
-    lt_c, lt_f = log_target(mset_c, data_c), log_target(mset_f, data_f)
+    coarse target (for the grid points' albedos). `n_channels=1` for a channel fit's equal channels (the
+    one-channel E2 problem of brdffit.fit.log_residual: the same iterates for a third of the work)."""
+    lp = LogProblem(proj, albedo_names(proj.model), n_channels)
+    lt_c, lt_f = log_target(mset_c, data_c, n_channels), log_target(mset_f, data_f, n_channels)
     z_ngan = lp.start(u, params)
 
     def refine(z0, lt, ftol):
@@ -231,11 +233,11 @@ def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, 
     return lp.params(z), n + jnp.sum(nc), ok
 
 
-def _one_fitter(model: Model, config: FitConfig):
+def _one_fitter(model: Model, config: FitConfig, e2_channels: int = 3):
     """fit(data_c (Nc,3), data_f (N,3), mset_c, mset_f, u_ngan=None) -> (u, steps, converged, params) of one
     material: the start grid, LM from its best points on the coarse set, the polish on the full set
     (docs/fitting.md). With `u_ngan` (the box coordinates of this config's Ngan fit, made earlier) the Ngan stage
-    is that point and only Löw's E2 stage runs (`metric="low-e2"`)."""
+    is that point and only Löw's E2 stage runs (`metric="low-e2"`); `e2_channels` as `_fit_e2`'s `n_channels`."""
     space = fs.fit_space(model)
     grid = start_grid(space, config)
     n_starts = space.n_starts if config.n_starts is None else config.n_starts
@@ -270,7 +272,8 @@ def _one_fitter(model: Model, config: FitConfig):
                 conv = jnp.where(take, conv2, False)
         params = named_params(proj, u, tg_f)
         if config.metric == "low-e2":
-            params, n2, conv = _fit_e2(proj, space, grid, u, params, tg_c, data_c, data_f, mset_c, mset_f, config)
+            params, n2, conv = _fit_e2(proj, space, grid, u, params, tg_c, data_c, data_f, mset_c, mset_f, config,
+                                       e2_channels)
             n = n + n2
         return u, n, conv, params
 
@@ -280,7 +283,7 @@ def _one_fitter(model: Model, config: FitConfig):
 def _separable_fitter(model: Model, config: FitConfig):
     """The same signature as `_one_fitter` for a channel-separable model (`FitSpace.separable`): the three
     channels fitted apart with the model's channel model (brdffit.fit.channels), then assembled."""
-    fit_channel = _one_fitter(channels.channel_model(model), config)
+    fit_channel = _one_fitter(channels.channel_model(model), config, e2_channels=1)
 
     def one(data_c, data_f, mset_c, mset_f, u_ngan=None):
         # with u_ngan: the channels' coordinates of the joint u (param-major, channel-minor; `channels.assemble`)

@@ -20,6 +20,14 @@ so per channel c the moments M_c = Σ_b s_b² F F ᵀ of F = [g ∂f/∂u_1 … 
 lobes and their p forward-mode tangents, the pass variable projection makes (`Projection.lobes_and_tangents`),
 and the rest is element-wise: one fused pass per step instead of p + 3K forward passes through the whole model.
 The solver sees the (n + 1)-long compressed residual of `brdffit.fit.varpro.compressed_residual`.
+
+One channel. A separable model's channel fit (`brdffit.fit.channels`) has three equal channels: the same lobe and
+the data's channel c in each. Its E2 problem is solved as a one-channel problem (`channels=1`): weights
+s² = w/W (three times the three-channel ones, so ‖r‖² is the same), y′ = √3·y for the one channel (albedo =
+y′²/3). The map z′ = (u, y′) → z = (u, y′/√3, y′/√3, y′/√3) is an isometry onto the equal-channel points, on
+which the three-channel ‖r‖², Jᵀr and the restriction of JᵀJ are the one-channel ones; so each LM step
+(JᵀJ + S + λI)δ = −Jᵀr, its trust-region ratio and stopping tests are the same, and the iterates are the
+three-channel ones (to rounding), for a third of the column work per step.
 """
 
 from __future__ import annotations
@@ -38,22 +46,25 @@ from brdffit.measure import MeasurementSet
 
 
 class LogTarget(NamedTuple):
-    """A material's data for the E2 objective (a pytree): s² = w/(3W) over valid bins (zero elsewhere), the
-    cosine and the log target ln(1 + d cosθi) (3, N) (zero on invalid bins)."""
+    """A material's data for the E2 objective (a pytree): s² = w/(3W) over valid bins (zero elsewhere; w/W for
+    one channel), the cosine and the log target ln(1 + d cosθi) (C, N) (zero on invalid bins)."""
 
     wi: jax.Array  # (N, 3)
     wo: jax.Array  # (N, 3)
     s2: jax.Array  # (N,)
     cos_i: jax.Array  # (N,)
-    log_data: jax.Array  # (3, N)
+    log_data: jax.Array  # (C, N)
 
 
-def log_target(mset: MeasurementSet, data) -> LogTarget:
-    """The E2 weights and log target of `data` (N, 3) on `mset` (invalid bins weighted zero)."""
+def log_target(mset: MeasurementSet, data, channels: int = 3) -> LogTarget:
+    """The E2 weights and log target of `data` (N, 3) on `mset` (invalid bins weighted zero). With
+    `channels=1` (data with three equal channels, a channel fit's) the one-channel target of the module
+    docstring: its first channel, weights s² = w/W."""
     valid = metrics.valid_mask(data)
     w = jnp.where(valid, mset.weight, 0.0)
-    d = jnp.where(valid[:, None], data, 0.0)
-    return LogTarget(mset.wi, mset.wo, w / (3.0 * jnp.sum(w)), mset.cos_i, jnp.log1p(d * mset.cos_i[:, None]).T)
+    d = jnp.where(valid[:, None], data, 0.0)[:, :channels]
+    s2 = w / (channels * jnp.sum(w))
+    return LogTarget(mset.wi, mset.wo, s2, mset.cos_i, jnp.log1p(d * mset.cos_i[:, None]).T)
 
 
 def every_kth_log_bin(lt: LogTarget, k: int) -> LogTarget:
@@ -65,39 +76,51 @@ def every_kth_log_bin(lt: LogTarget, k: int) -> LogTarget:
 
 
 class LogProblem:
-    """The E2 problem of a fitter problem (`Projection` or `DirectProblem`) in z = (u (p), y (K·3, albedo-major,
-    channel-minor)); `params(z)` gives the named params. Pure and traceable."""
+    """The E2 problem of a fitter problem (`Projection` or `DirectProblem`) in z = (u (p), y (K·C, albedo-major,
+    channel-minor)); `params(z)` gives the named params. C = `channels`: 3, or 1 for a `Projection` whose three
+    channels are equal (the module docstring; its targets from `log_target(..., channels=1)`). Pure and
+    traceable."""
 
-    def __init__(self, problem: Projection | DirectProblem, albedo_names: tuple[str, ...]):
+    def __init__(self, problem: Projection | DirectProblem, albedo_names: tuple[str, ...], channels: int = 3):
+        one_ok = isinstance(problem, Projection) and not problem.model.rgb_lobe
+        if channels not in (1, 3) or (channels == 1 and not one_ok):
+            raise ValueError(f"LogProblem: channels={channels} (3, or 1 for a Projection with equal channels)")
         self.problem = problem
         self.names = albedo_names
         self.p = problem.p
         self.k = len(albedo_names)
-        self.n = self.p + 3 * self.k
+        self.c = channels
+        self.n = self.p + channels * self.k
+        self._scale = channels / 3.0  # albedo = scale·y²
 
     def start(self, u, params) -> jax.Array:
         """z at box coordinates u and the (Ngan-optimal) albedos in `params`."""
-        return jnp.concatenate([u] + [jnp.sqrt(jnp.maximum(params[nm], 0.0)) for nm in self.names])
+        ys = [jnp.sqrt(jnp.maximum(params[nm][: self.c], 0.0) / self._scale) for nm in self.names]
+        return jnp.concatenate([u] + ys)
 
     def bounds(self):
         """(lower, upper) of z: the box for u, none for y."""
-        lower = jnp.concatenate([jnp.zeros(self.p), jnp.full(3 * self.k, -jnp.inf)])
-        upper = jnp.concatenate([jnp.ones(self.p), jnp.full(3 * self.k, jnp.inf)])
+        lower = jnp.concatenate([jnp.zeros(self.p), jnp.full(self.c * self.k, -jnp.inf)])
+        upper = jnp.concatenate([jnp.ones(self.p), jnp.full(self.c * self.k, jnp.inf)])
         return lower, upper
 
     def _split(self, z):
-        return z[: self.p], z[self.p :].reshape(self.k, 3)
+        return z[: self.p], z[self.p :].reshape(self.k, self.c)
+
+    def _albedo(self, y):
+        return self._scale * y**2  # (K, C)
 
     def params(self, z) -> dict:
-        """The named params at z (shape params and albedos = y²)."""
+        """The named params at z (shape params and albedos (3,) each)."""
         u, y = self._split(z)
         out = dict(self.problem.shape(u))
+        albedo = jnp.broadcast_to(self._albedo(y), (self.k, 3))
         for j, nm in enumerate(self.names):
-            out[nm] = y[j] ** 2
+            out[nm] = albedo[j]
         return out
 
     def _value_columns(self, z, tg: LogTarget):
-        """(f (3, N), [∂f/∂u_i (3, N)], [B_j (N,) or (3, N)]) at z."""
+        """(f (C, N), [∂f/∂u_i (C, N)], [B_j (N,) or (C, N)]) at z."""
         u, y = self._split(z)
         prob = self.problem
         if isinstance(prob, DirectProblem):
@@ -105,13 +128,13 @@ class LogProblem:
             fn = lambda uu: prob.model.eval(prob.shape(uu), tg.wi, tg.wo).T  # noqa: E731
             pairs = [jax.jvp(fn, (u,), (eye[i],)) for i in range(self.p)]
             return (pairs[0][0] if pairs else fn(u)), [t for _, t in pairs], []
-        albedo = y**2  # (K, 3)
+        albedo = self._albedo(y)  # (K, C)
         lob, tangents = prob.lobes_and_tangents(u, tg.wi, tg.wo)  # (L, [3,] N), p × (L, [3,] N)
         nd = prob.n_diffuse
         basis = ([jnp.full(tg.wi.shape[:1], 1.0 / jnp.pi)] if nd else []) + list(lob)
 
-        def combine(cols):  # Σ_l a_l ⊙ col_l over the lobes, (3, N)
-            return sum(albedo[nd + l][:, None] * jnp.broadcast_to(c, (3,) + c.shape[-1:]) for l, c in enumerate(cols))
+        def combine(cols):  # Σ_l a_l ⊙ col_l over the lobes, (C, N); a lobe column (N,) or (C, N)
+            return sum(albedo[nd + l][:, None] * c for l, c in enumerate(cols))
 
         f = combine(list(lob))
         if nd:
@@ -119,9 +142,10 @@ class LogProblem:
         return f, [combine(list(t)) for t in tangents], basis
 
     def residual(self, z, tg: LogTarget):
-        """The explicit E2 residual (3N,), channel-major (for checks)."""
+        """The explicit E2 residual (CN,), channel-major (for checks)."""
         u, y = self._split(z)
-        f = self.problem.values(self.problem.shape(u), y**2, tg.wi, tg.wo).T
+        albedo = jnp.broadcast_to(self._albedo(y), (self.k, 3))
+        f = self.problem.values(self.problem.shape(u), albedo, tg.wi, tg.wo).T[: self.c]
         r = jnp.log1p(jnp.maximum(f, 0.0) * tg.cos_i) - tg.log_data
         return (jnp.sqrt(tg.s2) * r).ravel()
 
@@ -131,17 +155,18 @@ class LogProblem:
         f, df, basis = self._value_columns(z, tg)
         h = jnp.maximum(f, 0.0) * tg.cos_i
         r = jnp.log1p(h) - tg.log_data
-        g = jnp.where(f > 0.0, tg.cos_i / (1.0 + h), 0.0)  # (3, N)
+        g = jnp.where(f > 0.0, tg.cos_i / (1.0 + h), 0.0)  # (C, N)
         cols = [g * c for c in df] + [g * b for b in basis] + [r]
-        mom = outer_sum(tg.s2, cols)  # (3, m, m), m = p + K + 1
+        nc = self.c
+        mom = outer_sum(tg.s2, cols, nc)  # (C, m, m), m = p + K + 1
         p, k, n = self.p, self.k, self.n
         m = p + k + 1
         # per channel c: the (m, n + 1) map from its moment columns to the columns of z (and r)
-        q = jnp.zeros((3, m, n + 1), z.dtype)
+        q = jnp.zeros((nc, m, n + 1), z.dtype)
         q = q.at[:, jnp.arange(p), jnp.arange(p)].set(1.0)
         for j in range(k):
-            for c in range(3):
-                q = q.at[c, p + j, p + 3 * j + c].set(2.0 * y[j, c])
+            for c in range(nc):
+                q = q.at[c, p + j, p + nc * j + c].set(2.0 * self._scale * y[j, c])
         q = q.at[:, m - 1, n].set(1.0)
         ext = jnp.einsum("cmi,cmk,ckj->ij", q, mom, q)
         return ext[n, n], 0.5 * (ext[:n, :n] + ext[:n, :n].T), ext[:n, n]

@@ -299,16 +299,16 @@ def _value_and_jacfwd(fn, u):
     return value, jac
 
 
-def outer_sum(s2, cols):
-    """(3, m, m): Σ_b s2_b F_b F_bᵀ per channel from the m columns, each (B,) (channel-independent) or (3, B):
+def outer_sum(s2, cols, channels: int = 3):
+    """(C, m, m): Σ_b s2_b F_b F_bᵀ per channel from the m columns, each (B,) (channel-independent) or (C, B):
     m(m+1)/2 weighted sums of products, each over the bins (a product of two channel-independent columns is
-    summed once and shared by the channels)."""
+    summed once and shared by the channels). C = `channels` (3; 1 for a one-channel problem)."""
     m = len(cols)
     ws = [s2 * c for c in cols]
     out = [[None] * m for _ in range(m)]
     for i in range(m):
         for j in range(i, m):
-            out[i][j] = out[j][i] = jnp.broadcast_to(jnp.sum(ws[i] * cols[j], axis=-1), (3,))
+            out[i][j] = out[j][i] = jnp.broadcast_to(jnp.sum(ws[i] * cols[j], axis=-1), (channels,))
     return jnp.stack([jnp.stack(row, axis=-1) for row in out], axis=-2)
 
 
