@@ -158,7 +158,7 @@ class LogProblem:
         g = jnp.where(f > 0.0, tg.cos_i / (1.0 + h), 0.0)  # (C, N)
         cols = [g * c for c in df] + [g * b for b in basis] + [r]
         nc = self.c
-        mom = outer_sum(tg.s2, cols, nc)  # (C, m, m), m = p + K + 1
+        mom = outer_sum(tg.s2, cols)  # (C, m, m), m = p + K + 1
         p, k, n = self.p, self.k, self.n
         m = p + k + 1
         # per channel c: the (m, n + 1) map from its moment columns to the columns of z (and r)

@@ -299,10 +299,12 @@ def _value_and_jacfwd(fn, u):
     return value, jac
 
 
-def outer_sum(s2, cols, channels: int = 3):
+def outer_sum(s2, cols):
     """(C, m, m): Σ_b s2_b F_b F_bᵀ per channel from the m columns, each (B,) (channel-independent) or (C, B):
     m(m+1)/2 weighted sums of products, each over the bins (a product of two channel-independent columns is
-    summed once and shared by the channels). C = `channels` (3; 1 for a one-channel problem)."""
+    summed once and shared by the channels). C is the per-channel columns' (3; 1 for a one-channel problem,
+    `brdffit.fit.log_residual`), 3 if every column is channel-independent."""
+    channels = next((c.shape[0] for c in cols if c.ndim == 2), 3)
     m = len(cols)
     ws = [s2 * c for c in cols]
     out = [[None] * m for _ in range(m)]
