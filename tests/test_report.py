@@ -118,6 +118,10 @@ def test_documents_reference_existing_figures(built):
     assert len(embedded) == len(refs)
     assert {base64.b64decode(e) for e in embedded} == {(out / r).read_bytes() for r in refs}
     assert not re.search(r'(src|href)="(?!data:)[^"#]', page)
+    # every table scrolls sideways in a box of its own (the per-class table of 20 models is wider than the page)
+    assert page.count("<table>") == page.count('<div class="wide"><table>') > 0
+    assert ".wide{overflow-x:auto" in page
+    assert "<em>best</em> counts" in page and "*best*" not in page  # the Markdown's emphasis, not its asterisks
     for needle in ("Conclusions", "synthetic bank", "sqrt( Σ_b w_b", "wall time",
                    "blinn-phong vs phong"):
         assert needle in md, needle

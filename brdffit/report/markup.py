@@ -11,6 +11,7 @@ from pathlib import Path
 _INLINE = [
     (re.compile(r"`([^`]+)`"), r"<code>\1</code>"),
     (re.compile(r"\*\*([^*]+)\*\*"), r"<strong>\1</strong>"),
+    (re.compile(r"(?<![*\w])\*([^*\s](?:[^*]*[^*\s])?)\*(?![*\w])"), r"<em>\1</em>"),
     (re.compile(r"\[([^\]]+)\]\(([^)]+)\)"), r'<a href="\2">\1</a>'),
 ]
 
@@ -23,8 +24,8 @@ def _inline_html(text: str) -> str:
 
 
 class Doc:
-    """Blocks in order; `to_md` and `to_html` write the same content (inline `code`, **bold** and [links](url)
-    are the only inline markup)."""
+    """Blocks in order; `to_md` and `to_html` write the same content (inline `code`, **bold**, *emphasis* and
+    [links](url) are the only inline markup)."""
 
     def __init__(self):
         self.blocks: list[tuple] = []
@@ -88,18 +89,21 @@ class Doc:
                 header, rows, align = b[1], b[2], b[3] or ["l"] + ["r"] * (len(b[1]) - 1)
                 st = lambda a: ' class="r"' if a == "r" else ""
                 head = "".join(f"<th{st(a)}>{_inline_html(str(h))}</th>" for h, a in zip(header, align, strict=True))
-                t = ["<table><thead><tr>" + head + "</tr></thead><tbody>"]
+                # in a box of its own that scrolls sideways: a table of 20 models is wider than the page
+                t = ['<div class="wide"><table><thead><tr>' + head + "</tr></thead><tbody>"]
                 for r in rows:
                     t.append("<tr>" + "".join(f"<td{st(a)}>{_inline_html(str(x))}</td>"
                                               for x, a in zip(r, align, strict=True)) + "</tr>")
-                body.append("".join(t) + "</tbody></table>")
+                body.append("".join(t) + "</tbody></table></div>")
             elif kind == "img":
                 data = base64.b64encode((root / b[1]).read_bytes()).decode("ascii")
                 body.append(f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(b[2])}">'
                             f"<figcaption>{_inline_html(b[2])}</figcaption></figure>")
         css = ("body{font-family:system-ui,-apple-system,Segoe UI,Helvetica,Arial,sans-serif;max-width:1180px;"
                "margin:2em auto;padding:0 1em;line-height:1.45;color:#222}table{border-collapse:collapse;"
-               "margin:1em 0;font-size:0.88em}th,td{border:1px solid #ccc;padding:3px 7px}th{background:#f2f2f2}"
+               "margin:0;font-size:0.88em}th,td{border:1px solid #ccc;padding:3px 7px}th{background:#f2f2f2}"
+               ".wide{overflow-x:auto;margin:1em 0}td:first-child{position:sticky;left:0;background:#fff}"
+               "th:first-child{position:sticky;left:0}"
                ".r{text-align:right}pre{background:#f6f6f6;padding:0.8em;overflow-x:auto}img{max-width:100%}"
                "figure{margin:1.2em 0}figcaption{font-size:0.9em;color:#555}code{background:#f3f3f3;"
                "padding:0 3px}")
