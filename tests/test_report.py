@@ -228,3 +228,26 @@ def test_default_set_has_every_model_after_ngan():
     for name in ("low-smooth", "low-microfacet", "low-cook-torrance", "low-ashikhmin-shirley", "sgd", "student-t",
                  "epd", "ward-gmd"):
         assert name in models
+
+
+def test_recomputation_note_counts_the_fits_made_elsewhere():
+    """The note under the metric says how many table errors equal the fitter's own and why the others differ:
+    "the other 2 were polished on a subsampled set", not "of the other 2, 2 were ..."; with both kinds, each
+    is counted."""
+    from brdffit.report.prose import recomputation_text
+    from brdffit.report.table import ANISOTROPIC_SET, ISOTROPIC_SET, Table
+
+    t = Table(materials=["a", "b", "c"], classes={}, models=["ggx"])
+    for mat, fitted, table in (("a", 0.01, 0.01), ("b", 0.01, 0.011), ("c", 0.01, 0.012)):
+        t.records[(mat, "ggx")] = {"settings": {"config": {}}}
+        t.fit_error[(mat, "ggx")], t.ngan[(mat, "ggx")] = fitted, table
+    text = recomputation_text(t)
+    assert "For 1 of 3 fits it agrees with the params.jsonl `error` to 1e-6; the other 2 were polished on a " \
+           "subsampled set" in text and "up to 20.00% away" in text
+    t.records[("c", "ggx")] = {"settings": {"config": {"anisotropic": True}}}  # a 4-D fit scored on the iso set
+    t.scoring_set = {"a": ISOTROPIC_SET, "b": ISOTROPIC_SET, "c": ISOTROPIC_SET}
+    text = recomputation_text(t)
+    assert "; of the other 2, 1 were polished on a subsampled set" in text
+    assert "; 1 are anisotropic models' fits to isotropic materials" in text
+    t.scoring_set["c"] = ANISOTROPIC_SET  # scored on the 4-D set it was fitted on: a subset fit, not a moved one
+    assert "the other 2 were polished" in recomputation_text(t)

@@ -137,15 +137,18 @@ def recomputation_text(table) -> str:
                  f"{max(dev.values(), default=0.0):.1e} relative.")
         return text
     text += f"For {len(same)} of {len(keys)} fits it agrees with the params.jsonl `error` to 1e-6"
-    parts = []
+    parts = []  # (count, what they are)
     if subset:
-        parts.append(f"{len(subset)} were polished on a subsampled set (see the fit config below), where params.jsonl "
-                     f"holds the subset's value, up to {max(dev[k] for k in subset):.2%} away")
+        parts.append((len(subset), f"were polished on a subsampled set (see the fit config below), where params.jsonl "
+                                   f"holds the subset's value, up to {max(dev[k] for k in subset):.2%} away"))
     if moved:
-        parts.append(f"{len(moved)} are anisotropic models' fits to isotropic materials, made on the 4-D sets "
-                     f"(params.jsonl holds that set's value) and scored on the isotropic standard set, up to "
-                     f"{max(dev[k] for k in moved):.2%} away")
-    return text + "; of the other " + str(len(moved) + len(subset)) + ", " + "; ".join(parts) + "."
+        parts.append((len(moved), f"are anisotropic models' fits to isotropic materials, made on the 4-D sets "
+                                  f"(params.jsonl holds that set's value) and scored on the isotropic standard set, "
+                                  f"up to {max(dev[k] for k in moved):.2%} away"))
+    if len(parts) == 1:  # "the other 56 were ...", not "of the other 56, 56 were ..."
+        return text + f"; the other {parts[0][0]} {parts[0][1]}."
+    return (text + f"; of the other {len(moved) + len(subset)}, " + "; ".join(f"{n} {what}" for n, what in parts)
+            + ".")
 
 
 def channel_scale_text(table) -> str:
