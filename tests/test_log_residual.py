@@ -54,16 +54,19 @@ def test_normal_equations_match_the_explicit_jacobian(model_name):
     lp, z = _problem(model)
     data = _data()
     tg = log_target(SET, jnp.asarray(data))
-    # jitted: run eagerly, every op is dispatched and compiled on its own (ggx: 13.9 s in CI before, 3.9 s after)
-    cost, jtj, jtr = jax.jit(lp.normal_equations)(z, tg)
-    r = jax.jit(lp.residual)(z, tg)
-    jac = jax.jit(jax.jacfwd(lp.residual))(z, tg)
+    # one jitted program: run eagerly, every op is dispatched and compiled on its own (ggx: 13.9 s in CI before,
+    # 3.9 s jitted); and one, not three, so the lobe is compiled once for the residual and its Jacobian
+    def everything(z, tg):
+        f = model.eval(model.params_from(lp.params(z)), SET.wi, SET.wo)
+        return (lp.normal_equations(z, tg), lp.residual(z, tg), jax.jacfwd(lp.residual)(z, tg),
+                metrics.low_e2(f, jnp.asarray(data), SET))
+
+    (cost, jtj, jtr), r, jac, e2 = jax.jit(everything)(z, tg)
     np.testing.assert_allclose(float(cost), float(r @ r), rtol=1e-12)
     scale = np.max(np.abs(np.asarray(jac.T @ jac)))
     np.testing.assert_allclose(np.asarray(jtj), np.asarray(jac.T @ jac), rtol=1e-9, atol=1e-12 * scale)
     np.testing.assert_allclose(np.asarray(jtr), np.asarray(jac.T @ r), rtol=1e-9, atol=1e-12 * np.max(np.abs(jtr)))
-    f = model.eval(model.params_from(lp.params(z)), SET.wi, SET.wo)
-    np.testing.assert_allclose(float(cost), float(metrics.low_e2(f, jnp.asarray(data), SET)) ** 2, rtol=1e-10)
+    np.testing.assert_allclose(float(cost), float(e2) ** 2, rtol=1e-10)
 
 
 def test_start_keeps_the_albedos():

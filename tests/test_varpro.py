@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -33,16 +35,23 @@ def _u(proj, seed=1):
     return jnp.asarray(np.random.default_rng(seed).uniform(0.2, 0.6, proj.p))
 
 
+@functools.cache
+def _lobes(model_name):
+    """The model's lobes at box coordinates u on SET, jitted once per model (eagerly, every op of a lobe is
+    dispatched and compiled on its own: He's FD check below evaluates it 2p + 1 times)."""
+    proj = projection(get_model(model_name))
+    return jax.jit(lambda u: proj.lobes(proj.shape(u), SET.wi, SET.wo))
+
+
 def _explicit(model_name, u, data):
     """Reference: the projected residual built densely — design matrix Φ (N·3 rows per channel), scipy NNLS
     per channel — and its cost; everything in numpy from the model's own lobe values."""
-    proj = projection(get_model(model_name))
     valid = np.asarray(metrics.valid_mask(data))
     w = np.where(valid, np.asarray(SET.weight), 0.0)
     q = w * np.asarray(SET.cos_i) ** 2 / (3 * w.sum())
     d = np.where(valid[:, None], data, 0.0)
     s = np.sqrt(q / np.sum(q[:, None] * d**2))
-    lobes = np.asarray(proj.lobes(proj.shape(u), SET.wi, SET.wo))  # (L, N, 3)
+    lobes = np.asarray(_lobes(model_name)(jnp.asarray(u)))  # (L, N, 3)
     r = []
     for c in range(3):
         phi = np.column_stack([np.full(SET.size, 1 / np.pi)] + [lob[:, c] for lob in lobes])
@@ -73,9 +82,9 @@ def test_normal_equations_match_the_explicit_jacobian(model_name):
     data = _data()
     tg = target(SET, data)
     u = _u(proj)
-    r = jax.jit(proj.residual)(u, tg)
-    jac = jax.jit(jax.jacfwd(proj.residual))(u, tg)
-    cost, jtj, jtr = jax.jit(proj.normal_equations)(u, tg)
+    # one program, not three: the residual, its Jacobian and the moments' normal equations
+    both = jax.jit(lambda u, tg: (proj.residual(u, tg), jax.jacfwd(proj.residual)(u, tg), proj.normal_equations(u, tg)))
+    r, jac, (cost, jtj, jtr) = both(u, tg)
     np.testing.assert_allclose(float(cost), float(r @ r), rtol=1e-10)
     np.testing.assert_allclose(np.asarray(jtj), np.asarray(jac.T @ jac), rtol=1e-9, atol=1e-12 * float(jnp.max(jtj)))
     np.testing.assert_allclose(np.asarray(jtr), np.asarray(jac.T @ r), rtol=1e-8, atol=1e-11 * float(jnp.max(jtj)))
