@@ -54,8 +54,8 @@ def test_normal_equations_match_the_explicit_jacobian(model_name):
     lp, z = _problem(model)
     data = _data()
     tg = log_target(SET, jnp.asarray(data))
-    # one jitted program: run eagerly, every op is dispatched and compiled on its own (ggx: 13.9 s in CI before,
-    # 3.9 s jitted); and one, not three, so the lobe is compiled once for the residual and its Jacobian
+    # jitted (run eagerly, every op is dispatched and compiled on its own: ggx 13.9 s in CI before, 3.9 s jitted),
+    # and as one program rather than three (sgd[channel] 20.6 -> 19.4 s, the five cases 37 -> 30 s alone)
     def everything(z, tg):
         f = model.eval(model.params_from(lp.params(z)), SET.wi, SET.wo)
         return (lp.normal_equations(z, tg), lp.residual(z, tg), jax.jacfwd(lp.residual)(z, tg),

@@ -83,8 +83,9 @@ def test_normal_equations_match_the_explicit_jacobian(model_name):
     tg = target(SET, data)
     u = _u(proj)
     # one program, not three: the residual, its Jacobian and the moments' normal equations
-    both = jax.jit(lambda u, tg: (proj.residual(u, tg), jax.jacfwd(proj.residual)(u, tg), proj.normal_equations(u, tg)))
-    r, jac, (cost, jtj, jtr) = both(u, tg)
+    together = jax.jit(lambda u, tg: (proj.residual(u, tg), jax.jacfwd(proj.residual)(u, tg),
+                                      proj.normal_equations(u, tg)))
+    r, jac, (cost, jtj, jtr) = together(u, tg)
     np.testing.assert_allclose(float(cost), float(r @ r), rtol=1e-10)
     np.testing.assert_allclose(np.asarray(jtj), np.asarray(jac.T @ jac), rtol=1e-9, atol=1e-12 * float(jnp.max(jtj)))
     np.testing.assert_allclose(np.asarray(jtr), np.asarray(jac.T @ r), rtol=1e-8, atol=1e-11 * float(jnp.max(jtj)))
