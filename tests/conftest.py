@@ -6,8 +6,10 @@ reason on a machine that lacks it.
 """
 
 import os
+import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -40,6 +42,32 @@ os.environ["BRDFFIT_COMPILE_CACHE"] = "off"
 import brdffit  # noqa: E402
 
 brdffit.enable_x64()  # the numerics under test run in float64 (brdffit.precision)
+
+
+def _suite_compile_cache() -> bool:
+    """One persistent compilation cache (brdffit.compile_cache) for the whole run, in a temporary directory that
+    the controlling process creates, its xdist workers inherit (by environment variable) and
+    `pytest_unconfigure` removes: a program that several tests compile — the same fit program reached through
+    `fit_material`, the command line and the report, in either worker — is compiled once and loaded after that
+    (with the same results: the cache holds the compiled program of the same computation). Nothing is written
+    to the user's cache (~/.cache stays off, above). Returns whether this process created the directory."""
+    owner = os.environ.get(_SUITE_CACHE) is None
+    if owner:
+        os.environ[_SUITE_CACHE] = tempfile.mkdtemp(prefix="brdffit-suite-xla-")
+    from brdffit import compile_cache
+
+    compile_cache.enable(os.environ[_SUITE_CACHE])
+    return owner
+
+
+_SUITE_CACHE = "BRDFFIT_TEST_SUITE_XLA_CACHE"
+_OWNS_SUITE_CACHE = _suite_compile_cache()
+
+
+def pytest_unconfigure(config):
+    if _OWNS_SUITE_CACHE:
+        shutil.rmtree(os.environ[_SUITE_CACHE], ignore_errors=True)
+
 
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 SHARED_DATA = SHARED / "data"

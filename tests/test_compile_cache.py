@@ -62,10 +62,15 @@ def test_off_writes_nothing_and_a_bad_directory_is_no_error(tmp_path, monkeypatc
 
     from brdffit import compile_cache
 
-    for off in ("off", "0", "no", "false", "none", "OFF", " "):
-        monkeypatch.setenv("BRDFFIT_COMPILE_CACHE", off)
-        assert compile_cache.default_dir() is None
-        assert compile_cache.enable() is None and not jax.config.jax_compilation_cache_dir  # JAX gets no directory
+    suite_dir = jax.config.jax_compilation_cache_dir  # the suite's own cache (tests/conftest.py), set aside here
+    jax.config.update("jax_compilation_cache_dir", None)
+    try:
+        for off in ("off", "0", "no", "false", "none", "OFF", " "):
+            monkeypatch.setenv("BRDFFIT_COMPILE_CACHE", off)
+            assert compile_cache.default_dir() is None
+            assert compile_cache.enable() is None and not jax.config.jax_compilation_cache_dir  # JAX gets none
+    finally:
+        jax.config.update("jax_compilation_cache_dir", suite_dir)
     monkeypatch.setenv("BRDFFIT_COMPILE_CACHE", str(tmp_path / "here"))
     assert compile_cache.default_dir() == tmp_path / "here"
     blocker = tmp_path / "file"
