@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from brdffit.render import dielectric, sobol, vec
+from brdffit.render import dielectric, sobol, tiles, vec
 from brdffit.render import sampling as smp
 from brdffit.render.camera import coords_of
 from brdffit.render.environment import as_jax_tables
@@ -366,7 +366,8 @@ class Renderer:
         carry = jax.lax.while_loop(lambda c: c[1] > 0, body, carry)
         return carry[3]
 
-    def _pixel_sample(self, pix, s, jitter: bool, dyn):
+    def _eye(self, pix, s, jitter: bool):
+        """Pixel key, sample index and eye ray (o, d) of pixel `pix`'s sample number s."""
         # sample numbers s = replica << REPLICA_SHIFT | index: each replica is its own randomisation (scramble) of
         # the sequence (the independent estimates of `render_converged`'s error); plain renders use replica 0
         pk = smp.key(self.settings.seed, pix, s >> REPLICA_SHIFT)
@@ -374,33 +375,26 @@ class Renderer:
         jit = sobol.sample_2d(pk, s, JITTER_PAIR) if jitter else None
         x, y = coords_of(pix, self.width, self.height, jit)
         o, d = self.camera.ray(x, y)
-        return self._radiance(o, d, pk, s, dyn)
+        return pk, s, o, d
 
     # ------------------------------------------------------------ passes
 
     def _pass_fn(self, n: int, jitter: bool):
-        """The pass: n samples for every pixel, summed. Pixels are processed in tiles of `tile` pixels
-        (a fori_loop over tiles, vmapped over the pixels of a tile) so that the shading program's
-        intermediate arrays stay in cache."""
+        """The pass: n samples for every pixel, summed. Pixels are processed in tiles of `tile` pixels (a
+        fori_loop over tiles, vmapped over the pixels of a tile); where it is known in advance which pixels cannot
+        see geometry, they come last and get the environment alone (`brdffit.render.tiles`)."""
         npix = self.width * self.height
         tile = min(self.settings.tile, npix)
-        n_tiles = -(-npix // tile)
+        order = tiles.pixel_order(self.camera, self.scene.geometry, self.width, self.height, tile)
 
         def run(start, dyn):
-            sample = jax.vmap(lambda p, s: self._pixel_sample(p, s, jitter, dyn), in_axes=(0, None))
+            eye = jax.vmap(lambda p, s: self._eye(p, s, jitter), in_axes=(0, None), out_axes=(0, None, 0, 0))
+            shade = jax.vmap(lambda pk, s, o, d: self._radiance(o, d, pk, s, dyn), in_axes=(0, None, 0, 0))
 
-            def tile_body(t, out):
-                pix = (t * tile + jnp.arange(tile, dtype=jnp.int32)).astype(jnp.uint32)
+            def background(pk, s, o, d):  # what `_shade` gives a missed eye ray
+                return V(*(jnp.broadcast_to(jnp.asarray(c, F32), d.x.shape) for c in self._miss(d, True, dyn)))
 
-                def body(i, acc):
-                    return acc + sample(pix, (start + i).astype(jnp.uint32))
-
-                zero = jnp.zeros(tile, F32)
-                acc = jax.lax.fori_loop(0, n, body, V(zero, zero, zero))
-                return jax.lax.dynamic_update_slice(out, acc.array(), (t * tile, 0))
-
-            out = jax.lax.fori_loop(0, n_tiles, tile_body, jnp.zeros((n_tiles * tile, 3), F32))
-            return out[:npix]
+            return tiles.summed_pass(eye, shade, background, start, n, npix, tile, order)
 
         return run
 
