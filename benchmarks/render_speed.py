@@ -21,7 +21,7 @@ its low-discrepancy `ldsampler` samplers (both reported; the better one is used 
    difference (--diff-png) to look at for structure.
 
     python benchmarks/render_speed.py [--size 512] [--spp 16] [--quality-size 256] [--ref-spp 16384] [--repeat 2]
-                                      [--diff-png out.png]
+                                      [--diff-png out.png] [--speed-only]
 
 llvm_ad_rgb needs a system libLLVM (e.g. Debian's `libllvm19`); DRJIT_LIBLLVM_PATH is set from
 /usr/lib/*/libLLVM*.so* when unset, and the llvm rows are skipped (with the reason) when none loads.
@@ -125,6 +125,7 @@ def main(argv=None):
                     help="samples per pixel of each of the two llvm ldsampler references")
     ap.add_argument("--repeat", type=int, default=2, help="timed renders per renderer (the best is reported)")
     ap.add_argument("--diff-png", default=None, help="write |brdffit − reference| (×10, sRGB) as a PNG here")
+    ap.add_argument("--speed-only", action="store_true", help="only part 1 (speed per sample)")
     a = ap.parse_args(argv)
     import mitsuba as mi
 
@@ -167,6 +168,8 @@ def main(argv=None):
         print(f"   per sample: {name} / brdffit = {t / t_b:.2f}x  (brdffit / it = {t_b / t:.2f}x)")
     if not llvm_ok:
         print(f"   llvm_ad_rgb skipped: {why}")
+        return
+    if a.speed_only:
         return
 
     # ---- 2. quality: reference, RMSE curves, brdffit converged, Mitsuba's time at brdffit's RMSE
