@@ -66,25 +66,21 @@ def pixel_order(camera, geometry, width: int, height: int, tile: int) -> tuple[n
 def summed_pass(eye, shade, background, start, n: int, npix: int, tile: int, order):
     """Samples start … start + n − 1 of every pixel, summed: (npix, 3) float32. eye(pix, s) → rays (pixel
     keys, sample index, o, d) of a tile's pixels; shade(*rays) and background(*rays) → their radiance (V);
-    order: `pixel_order` (None: raster order, every tile shaded)."""
+    order: `pixel_order` (None: raster order, every tile shaded). Each tile's sums are written at its pixels."""
     n_tiles = -(-npix // tile)
+    perm, n_seen = (np.arange(n_tiles * tile, dtype=np.uint32), n_tiles) if order is None else order
+    perm = jnp.asarray(perm)
     zero = jnp.zeros(tile, jnp.float32)
-    perm, n_seen = (None, n_tiles) if order is None else (jnp.asarray(order[0]), order[1])
 
     def tiles(radiance):
         def tile_body(t, out):
-            if perm is None:
-                pix = (t * tile + jnp.arange(tile, dtype=jnp.int32)).astype(jnp.uint32)
-            else:
-                pix = jax.lax.dynamic_slice(perm, (t * tile,), (tile,))
+            pix = jax.lax.dynamic_slice(perm, (t * tile,), (tile,))
             acc = jax.lax.fori_loop(0, n, lambda i, acc: acc + radiance(*eye(pix, (start + i).astype(jnp.uint32))),
                                     V(zero, zero, zero))
-            return jax.lax.dynamic_update_slice(out, acc.array(), (t * tile, 0))
+            return out.at[pix].set(acc.array())
 
         return tile_body
 
     out = jax.lax.fori_loop(0, n_seen, tiles(shade), jnp.zeros((n_tiles * tile, 3), jnp.float32))
-    if perm is None:
-        return out[:npix]
     out = jax.lax.fori_loop(n_seen, n_tiles, tiles(background), out)
-    return out[np.argsort(order[0])[:npix]]
+    return out[:npix]
