@@ -77,7 +77,7 @@ def profile_model(name: str, data, config):
 
     @jax.jit
     def polish_stage(df, u, s):
-        u2, _, n2, _, _ = engine._solve(proj, u, target(mf, df), config, s_init=s)
+        u2, _, n2, _, _ = engine._solve(proj, u, target(mf, df), config, s_init=s, dtol=engine.FULL_SET_DTOL)
         return u2, n2
 
     @jax.jit

@@ -24,3 +24,67 @@ def test_a_run_that_ended_above_its_start_returns_the_start():
         assert not bool(not_above_start(z, jnp.asarray(cost), z0, jnp.asarray(cost0))[2])
     out, c, worse = not_above_start(z, jnp.asarray(1.0), z0, jnp.asarray(np.nan))  # no finite start: keep the run
     assert not bool(worse) and float(c) == 1.0
+
+
+def _box_state(jtj, grad, free=None, s_term=None):
+    from brdffit.fit.solver import _BoxState
+
+    p = grad.shape[0]
+    free = jnp.ones((p,)) if free is None else jnp.asarray(free, float)
+    s_term = jnp.zeros((p, p)) if s_term is None else s_term
+    mask = free[:, None] * free[None, :]
+    return _BoxState(jnp.zeros((p,)), jtj * mask, grad * free, free, s_term, grad, jnp.asarray(True))
+
+
+def test_the_decrement_is_what_the_model_can_still_gain():
+    """On a linear problem the Gauss–Newton decrement gᵀ(JᵀJ)⁻¹g is exactly ‖r‖² minus the least-squares
+    minimum; an active coordinate is left out; a direction the model cannot see gives +inf (never a stop)."""
+    from brdffit.fit.solver import BoxDescent
+
+    rng = np.random.default_rng(3)
+    a, b, y = rng.normal(size=(40, 3)), rng.normal(size=40), rng.normal(size=3)
+    r = a @ y - b
+    best = np.linalg.lstsq(a, b, rcond=None)[0]
+    dec = float(BoxDescent().decrement(_box_state(jnp.asarray(a.T @ a), jnp.asarray(a.T @ r))))
+    assert abs(dec - (r @ r - np.sum((a @ best - b) ** 2))) <= 1e-12 * (r @ r)
+    # coordinate 2 active: the minimum over the first two with the third held
+    dec2 = float(BoxDescent().decrement(_box_state(jnp.asarray(a.T @ a), jnp.asarray(a.T @ r), free=[1, 1, 0])))
+    best2 = np.linalg.lstsq(a[:, :2], b - a[:, 2] * y[2], rcond=None)[0]
+    assert abs(dec2 - (r @ r - np.sum((a[:, :2] @ best2 + a[:, 2] * y[2] - b) ** 2))) <= 1e-12 * (r @ r)
+    # singular JᵀJ with the gradient along its null direction
+    jtj = jnp.diag(jnp.asarray([1.0, 1.0, 0.0]))
+    assert np.isinf(float(BoxDescent().decrement(_box_state(jtj, jnp.asarray([0.1, 0.2, 0.3])))))
+    assert float(BoxDescent().decrement(_box_state(jtj, jnp.asarray([0.1, 0.2, 0.0])))) == 0.1**2 + 0.2**2
+
+
+def _noisy_fit(dtol, noise):
+    """LM on a large-residual exponential fit (3 params in the box) whose residual carries a multiplicative
+    rounding-like noise of relative size `noise` (the Jacobian is exact): returns (steps, cost)."""
+    import jax
+    import optimistix as optx
+
+    from brdffit.fit.solver import solver
+
+    t = jnp.linspace(0.0, 1.0, 200)
+    data = 0.7 * jnp.exp(-1.3 * t) + 0.2 * jnp.cos(9.0 * t)  # not in the model: a large residual
+
+    def residual(u, _):
+        model = u[0] * jnp.exp(-3.0 * u[1] * t) + u[2]
+        r = model - data
+        return r * (1.0 + noise * jax.lax.stop_gradient(jnp.sin(1e7 * jnp.sum(u) + 3.0 * t)))
+
+    sol = optx.least_squares(residual, solver(1e-10, 1e-5, dtol=dtol), jnp.asarray([0.3, 0.3, 0.3]), max_steps=200,
+                             throw=False)
+    return int(sol.stats["num_steps"]), float(jnp.sum(residual(sol.value, None) ** 2))
+
+
+def test_the_decrement_stop_ends_a_run_within_dtol_of_its_optimum():
+    """The decrement stop (dtol) ends a run once the model predicts at most dtol·cost left to gain: in fewer steps
+    than the ftol/xtol rule alone, at a cost within dtol (plus the residual's noise) of the optimum — exact and with
+    a multiplicative noise of 1e-8 in the residual (docs/fitting.md, "Termination")."""
+    n_clean, c_clean = _noisy_fit(None, 0.0)
+    for noise in (0.0, 1e-8):
+        n_plain, _ = _noisy_fit(None, noise)
+        n_dtol, c_dtol = _noisy_fit(1e-9, noise)
+        assert n_dtol < n_plain
+        assert abs(c_dtol - c_clean) <= (1e-9 + 2 * noise) * c_clean

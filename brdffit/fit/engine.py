@@ -163,12 +163,12 @@ def start_grid(space, config: FitConfig) -> np.ndarray:
     return fs.grid(space, space.grid_points if config.grid_points is None else config.grid_points)
 
 
-def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_init=None):
+def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_init=None, dtol=None):
     """LM from u0 on the compressed residual (brdffit.fit.varpro); returns (u, cost ||r||², steps, converged,
     S) with S the final secant term of the solver's descent."""
     sol = optx.least_squares(
         proj.compressed_residual(),
-        solver(config.ftol if ftol is None else ftol, config.xtol, s_init=s_init),
+        solver(config.ftol if ftol is None else ftol, config.xtol, s_init=s_init, dtol=dtol),
         u0,
         args=tg,
         max_steps=config.max_steps,
@@ -178,6 +178,11 @@ def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_ini
     u, cost, worse = not_above_start(sol.value, proj.cost(sol.value, tg), u0, proj.cost(u0, tg))
     return u, cost, sol.stats["num_steps"], ok & ~worse, sol.state.descent_state.s_term
 
+
+#: The full-set runs (the polish, the E2 refinements) also stop where the quadratic model predicts at most this
+#: fraction of the cost left to gain (docs/fitting.md, "Termination"); the coarse runs keep the ftol/xtol rule
+#: alone, so the polish starts where it did before the rule.
+FULL_SET_DTOL = 1e-9
 
 #: Löw E2 starts of the E2 stage's own besides the Ngan optimum (docs/fitting.md, "Löw E2 stage"): the best
 #: points of the start grid ranked by E2 (local minima first), each refined on the coarse set beside the Ngan one.
@@ -200,13 +205,13 @@ def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, 
     lt_c, lt_f = log_target(mset_c, data_c, n_channels), log_target(mset_f, data_f, n_channels)
     z_ngan = lp.start(u, params)
 
-    def refine(z0, lt, ftol):
-        return refine_e2(lp, z0, lt, ftol, config.xtol, config.max_steps)
+    def refine(z0, lt, ftol, dtol=None):
+        return refine_e2(lp, z0, lt, ftol, config.xtol, config.max_steps, dtol)
 
     def cost(z, lt):
         return jnp.sum(lp.residual(z, lt) ** 2)
 
-    z1, n1, ok1 = refine(z_ngan, lt_f, config.ftol)
+    z1, n1, ok1 = refine(z_ngan, lt_f, config.ftol, FULL_SET_DTOL)
     if grid.shape[1] == 0 or E2_STARTS == 0:
         return lp.params(z1), n1, ok1
     g = jnp.asarray(grid)
@@ -225,7 +230,7 @@ def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, 
     best = jnp.argmin(cc)
 
     def from_other(_):
-        z2, n2, ok2 = refine(zc[best], lt_f, config.ftol)
+        z2, n2, ok2 = refine(zc[best], lt_f, config.ftol, FULL_SET_DTOL)
         take = cost(z2, lt_f) < cost(z1, lt_f)
         return jnp.where(take, z2, z1), n1 + n2, jnp.where(take, ok2, ok1)
 
@@ -265,7 +270,7 @@ def _one_fitter(model: Model, config: FitConfig, e2_channels: int = 3):
             best = jnp.argmin(cs)
             u, n, conv = us[best], steps[best], ok[best]
             if config.polish:  # seeded with the coarse set's S (both sets' costs are normalised alike)
-                u2, cost2, n2, conv2, _ = _solve(proj, u, tg_f, config, s_init=ss[best])
+                u2, cost2, n2, conv2, _ = _solve(proj, u, tg_f, config, s_init=ss[best], dtol=FULL_SET_DTOL)
                 take = jnp.isfinite(cost2)
                 u = jnp.where(take, u2, u)
                 n = n + n2

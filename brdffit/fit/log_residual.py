@@ -176,11 +176,11 @@ class LogProblem:
         return compressed_residual(self.normal_equations)
 
 
-def refine_e2(lp: LogProblem, z0, tg: LogTarget, ftol, xtol, max_steps):
+def refine_e2(lp: LogProblem, z0, tg: LogTarget, ftol, xtol, max_steps, dtol=None):
     """LM on E2 from z0 on `tg`: returns (z, steps, converged); z0 itself (not converged) where the run ended at
     a higher (or non-finite) E2 than its start (`brdffit.fit.solver.not_above_start`)."""
     lower, upper = lp.bounds()
-    lm = solver(ftol, xtol, lower, upper)
+    lm = solver(ftol, xtol, lower, upper, dtol=dtol)
     sol = optx.least_squares(lp.compressed_residual(), lm, z0, args=tg, max_steps=max_steps, throw=False)
     cost = lambda z: jnp.sum(lp.residual(z, tg) ** 2)  # noqa: E731
     z, _, worse = not_above_start(sol.value, cost(sol.value), z0, cost(z0))

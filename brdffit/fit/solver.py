@@ -80,14 +80,29 @@ class BoxDescent(optx.AbstractDescent):
         mask = free[:, None] * free[None, :]
         return _BoxState(y, jtj * mask, grad * free, free, s_term, grad, jnp.asarray(True))
 
-    def step(self, step_size, state):
-        lam = jnp.where(step_size > 1e-300, 1.0 / jnp.maximum(step_size, 1e-300), 1e300)
+    def _matrix(self, lam, state):
+        """The step's matrix at damping λ: JᵀJ + S + λ·diag where that is positive definite on the free
+        coordinates, else JᵀJ + λ·diag (identity on the active ones)."""
         diag = jnp.diagonal(state.jtj)
         scale = jnp.maximum(diag, 1e-12 * jnp.maximum(jnp.max(diag), 1e-300))  # Marquardt's diag(JᵀJ) scaling
         a_gn = state.jtj + lam * jnp.diag(scale) + jnp.diag(1.0 - state.free)
         a_sec = a_gn + state.s_term * state.free[:, None] * state.free[None, :]
         use_sec = jnp.min(jnp.linalg.eigvalsh(a_sec)) > 1e-12 * jnp.max(jnp.abs(jnp.diagonal(a_gn)))
-        a = jnp.where(use_sec, a_sec, a_gn)
+        return jnp.where(use_sec, a_sec, a_gn)
+
+    def decrement(self, state):
+        """The decrease of ‖r‖² that the step's quadratic model predicts at its undamped minimum, gᵀA⁻¹g with
+        g = Jᵀr and A the matrix at λ = 0 (free coordinates); +inf where A is singular along g."""
+        a = self._matrix(0.0, state)
+        w, q = jnp.linalg.eigh(a)
+        c2 = (q.T @ state.grad) ** 2
+        tiny = 1e-14 * jnp.max(jnp.abs(w))
+        terms = jnp.where(w > tiny, c2 / jnp.where(w > tiny, w, 1.0), jnp.where(c2 > 0.0, jnp.inf, 0.0))
+        return jnp.sum(terms)
+
+    def step(self, step_size, state):
+        lam = jnp.where(step_size > 1e-300, 1.0 / jnp.maximum(step_size, 1e-300), 1e300)
+        a = self._matrix(lam, state)
         delta = -jnp.linalg.solve(a, state.grad) * state.free
         ok = jnp.all(jnp.isfinite(delta))
         delta = jnp.where(ok, delta, 0.0)
@@ -115,11 +130,15 @@ class DampedGaussNewton(optx.AbstractGaussNewton):
     change by less than atol + rtol·|r_i| and so keeps a large-residual fit crawling for tens of linearly
     converging steps after the cost has settled): stop after an accepted step that lowered ||r||² by at most
     rtol·||r||² and moved no coordinate by more than atol — the ftol/xtol rule of MINPACK's lmder
-    (Moré 1978, "The Levenberg–Marquardt algorithm: implementation and theory", §8), both required.
+    (Moré 1978, "The Levenberg–Marquardt algorithm: implementation and theory", §8), both required. With `dtol`
+    also after any non-first step at whose current point the quadratic model predicts at most dtol·||r||² left to
+    gain (`BoxDescent.decrement`): near the optimum the trust-region ratio is rounding noise and the ftol/xtol rule
+    waits for a lucky step through runs of rejections (docs/fitting.md, "Termination").
     """
 
     rtol: float  # MINPACK's ftol: relative decrease of the cost
     atol: float  # MINPACK's xtol: largest move of a (box) coordinate
+    dtol: float | None = None  # stop where the model predicts at most dtol·‖r‖² left to gain (None: off)
     norm: Callable = optx.max_norm
     descent: BoxDescent = BoxDescent()
     search: optx.ClassicalTrustRegion = _TrustRegion()
@@ -134,6 +153,9 @@ class DampedGaussNewton(optx.AbstractGaussNewton):
         small_f = (cost_old - cost_new <= self.rtol * cost_new) | (cost_new <= COST_FLOOR)
         small_y = jnp.max(jnp.abs(y_new - y), initial=0.0) <= self.atol
         terminate = accepted & ~state.first_step & small_f & small_y
+        if self.dtol is not None:  # the model's own account of what is left, at the point the next step is made from
+            terminate = terminate | (~state.first_step & (self.descent.decrement(new_state.descent_state)
+                                                          <= self.dtol * cost_new))
         return y_new, eqx.tree_at(lambda s: s.terminate, new_state, terminate), aux
 
 
@@ -141,11 +163,13 @@ HIGH_CUTOFF = 0.75
 INITIAL_STEP = 100.0
 
 
-def solver(ftol: float, xtol: float, lower=0.0, upper=1.0, s_init=None) -> DampedGaussNewton:
-    """The fitter's LM: ftol/xtol stop (MINPACK), box [lower, upper], optional initial secant term."""
+def solver(ftol: float, xtol: float, lower=0.0, upper=1.0, s_init=None, dtol=None) -> DampedGaussNewton:
+    """The fitter's LM: ftol/xtol stop (MINPACK), box [lower, upper], optional initial secant term, optional
+    stop on the model's predicted decrease (dtol)."""
     return DampedGaussNewton(
         rtol=ftol,
         atol=xtol,
+        dtol=dtol,
         descent=BoxDescent(lower, upper, s_init),
         search=_TrustRegion(high_cutoff=HIGH_CUTOFF, initial=INITIAL_STEP),
     )
