@@ -15,25 +15,27 @@ import sys
 import time
 from pathlib import Path
 
-NBRDF_DIR = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "merl_nbrdf"
-
 
 def main(argv):
     import brdffit
+    from brdffit.data import shared_data_dir
     from brdffit.data.sources import load_materials
     from brdffit.fit import engine
 
     brdffit.enable_x64()
-    setting, out_path, specs = argv[0], argv[1], argv[2:]
-    if setting not in ("on", "off"):
+    if len(argv) < 3 or argv[0] not in ("on", "off"):
         raise SystemExit("usage: stop_rule.py off|on OUT.json MODEL:material,... [MODEL:...]")
+    setting, out_path, specs = argv[0], argv[1], argv[2:]
+    shared = shared_data_dir()
+    if shared is None:
+        raise SystemExit("no shared data (../shared/data beside the repository, or BRDFFIT_SHARED_DATA)")
     if setting == "off":
         engine.FULL_SET_DTOL = None  # read when the fitter is traced: before the first fit
     res = {}
     for spec in specs:
         model, mats = spec.split(":")
         for i, name in enumerate(mats.split(",")):
-            mat = load_materials(str(NBRDF_DIR / f"{name}.h5"))[0]
+            mat = load_materials(str(shared / "merl_nbrdf" / f"{name}.h5"))[0]
             t = time.perf_counter()
             r = engine.fit_material(mat, model)
             dt = time.perf_counter() - t
