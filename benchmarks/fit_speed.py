@@ -43,8 +43,6 @@ from pathlib import Path
 
 import numpy as np
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-NBRDF_DIR = SHARED / "data" / "merl_nbrdf"
 DEFAULT_MATERIALS = ("blue-acrylic", "gold-metallic-paint", "white-diffuse-bball", "alum-bronze", "red-fabric")
 DEFAULT_MODELS = ("ggx", "cook-torrance")
 QUICK_STRIDE = (1, 2, 2)
@@ -229,6 +227,7 @@ def main(argv=None) -> int:
     import brdffit
 
     brdffit.enable_x64()  # the fitter and the metric run in float64
+    from brdffit.data import shared_data_dir
     from brdffit.data.sources import load_materials
     from brdffit.fit import FitConfig, fit_sampled, sample_materials
     from brdffit.measure import measurement_set
@@ -258,7 +257,12 @@ def main(argv=None) -> int:
         + ("  <- the machine is busy: timings taken under load" if os.getloadavg()[0] > 0.5 else "")
     )
 
-    paths = [Path(n) if n.endswith(".h5") else NBRDF_DIR / f"{n}.h5" for n in names]
+    shared = shared_data_dir()
+    if shared is None and not all(n.endswith(".h5") for n in names):
+        print("no shared data (../shared/data beside the repository, or BRDFFIT_SHARED_DATA): "
+              "pass the materials as .h5 paths", file=sys.stderr)
+        return 2
+    paths = [Path(n) if n.endswith(".h5") else shared / "merl_nbrdf" / f"{n}.h5" for n in names]
     materials = load_materials([str(p) for p in paths])
     mset_c, mset_f = measurement_set(config.coarse_stride), measurement_set(config.full_stride)
     with Clock() as c:

@@ -34,7 +34,6 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-NBRDF_DIR = ROOT.parent / "shared" / "data" / "merl_nbrdf"
 DEFAULT_MATERIALS = ("blue-acrylic", "gold-metallic-paint", "alum-bronze", "orange-paint", "red-fabric")
 POINTS = ((0.7, 28.0, 1.5), (2.0, 10.0, 3.0), (0.05, 28.0, 1.5), (0.2207, 28.0, 1.5), (0.01, 28.0, 1.26))
 
@@ -52,10 +51,13 @@ def _uptime():
 
 def _old_module(rev: str):
     """brdffit/models/he.py at git revision `rev`, imported as module `he_before` (it registers nothing: the
-    module keeps the first registration of "he")."""
+    module keeps the first registration of "he"). Its import of the registry names from `brdffit.models.base`
+    (where they lived at 868d4af) is pointed at `brdffit.models`, which exports them today."""
     src = subprocess.run(
         ["git", "show", f"{rev}:brdffit/models/he.py"], cwd=ROOT, capture_output=True, text=True, check=True
     ).stdout
+    src = src.replace("from brdffit.models.base import REGISTRY, Param, linear_model, register",
+                      "from brdffit.models import REGISTRY, Param, linear_model, register")
     path = Path(tempfile.mkdtemp()) / "he_before.py"
     path.write_text(src)
     spec = importlib.util.spec_from_file_location("he_before", path)
@@ -141,20 +143,20 @@ def lobe_table(old, reps):
     )
 
 
-def fit_table(old, names):
+def fit_table(old, names, nbrdf_dir: Path):
     import dataclasses
 
     from brdffit.data.sources import load_materials
-    from brdffit.fit import FitConfig, engine, fit_sampled, sample_materials
+    from brdffit.fit import FitConfig, fit_sampled, sample_materials
     from brdffit.models import REGISTRY, he, linear_model, register
 
-    if "he-before" not in REGISTRY:
+    if "he-before" not in REGISTRY:  # with He's fit space: the same coordinates and start strategy as "he"
         register(
-            linear_model("he-before", he.SHAPE_PARAMS, old.lobe, "He, previous lobe (benchmark only)", rgb_lobe=True)
+            linear_model("he-before", he.SHAPE_PARAMS, old.lobe, "He, previous lobe (benchmark only)", rgb_lobe=True,
+                         space=he.SPACE)
         )
-    engine._SPACES["he-before"] = engine._he_space  # the same start strategy as "he"
     config = FitConfig()
-    materials = load_materials([str(NBRDF_DIR / f"{n}.h5") for n in names])
+    materials = load_materials([str(nbrdf_dir / f"{n}.h5") for n in names])
     data_c, data_f = sample_materials(materials, config)
     print(f"fits: fit_sampled, one material per call, {config}")
     for model in ("he-before", "he"):
@@ -218,8 +220,15 @@ def main(argv=None) -> int:
     old = _old_module(args.before)
     lobe_table(old, args.reps)
     if not args.no_fits:
+        from brdffit.data import shared_data_dir
+
+        shared = shared_data_dir()
+        if shared is None:
+            print("no shared data (../shared/data beside the repository, or BRDFFIT_SHARED_DATA): "
+                  "the fit table needs the NBRDFs; use --no-fits", file=sys.stderr)
+            return 2
         print()
-        fit_table(old, [n.strip() for n in args.materials.split(",") if n.strip()])
+        fit_table(old, [n.strip() for n in args.materials.split(",") if n.strip()], shared / "merl_nbrdf")
     print()
     print("uptime at end:", _uptime())
     return 0
