@@ -5,11 +5,12 @@ prepared lobe), loaded from git into this process; "after" is the working tree's
 process, interleaved, so that the ratio is comparable on a shared machine (the load average is printed).
 
 * Lobe: on the full standard set (`measurement_set(1)`, ~910k bins) at a few (σ0, τ, η): the value, and the
-  value with its three forward-mode tangents as the fitter forms them (`jax.vmap` of `jax.jvp` over the
-  basis of the shape params, `varpro._value_and_jacfwd`). Before: `he_dd(σ0, τ, η, wi, wo)`; after: the same
-  `he_dd` (it prepares the geometry inside every call, what the fitter gets without a prepared-geometry hook)
-  and `lobe_prepared` on a geometry prepared once (what it gets with one). Median of `--reps` runs after a
-  warm-up call; compilation excluded. The largest relative difference of the values (above he.TRUNC) is shown.
+  value with its three forward-mode tangents as the fitter forms them (`varpro._value_and_jacfwd`:
+  `jax.linearize`, its linear map vmapped over the basis of the shape params). Before: `he_dd(σ0, τ, η, wi,
+  wo)`; after: the same `he_dd` (it prepares the geometry inside every call, what the fitter gets without a
+  prepared-geometry hook) and `lobe_prepared` on a geometry prepared once (what it gets with one). Median of
+  `--reps` runs after a warm-up call; compilation excluded. The largest relative difference of the values
+  (above he.TRUNC) is shown.
 * Fits (unless `--no-fits`): `fit_sampled` with the default `FitConfig()` (polish on the full standard set) on
   NBRDF materials, once with the previous lobe (registered here as model `he-before`, with He's fit space) and
   once with the current one (`he`), interleaved per material; the first material is fitted once by each
@@ -82,6 +83,7 @@ def lobe_table(old, reps):
     import jax
     import jax.numpy as jnp
 
+    from brdffit.fit.varpro import _value_and_jacfwd
     from brdffit.measure import measurement_set
     from brdffit.models import he
 
@@ -90,7 +92,6 @@ def lobe_table(old, reps):
     prep = jax.jit(he.prepare)
     t_prep = _median_time(lambda: prep(wi, wo), reps)
     geom = prep(wi, wo)
-    eye = jnp.eye(3)
 
     def direct(mod):
         return lambda q, wi, wo: mod.he_dd(q[0], q[1], q[2], wi, wo)
@@ -98,8 +99,8 @@ def lobe_table(old, reps):
     def prepared(q, geom):
         return he.lobe_prepared({"sigma": q[0], "tau": q[1], "eta": q[2]}, geom)
 
-    def with_tangents(fn):
-        return lambda q, *a: jax.vmap(lambda t: jax.jvp(lambda p: fn(p, *a), (q,), (t,)), out_axes=(None, -1))(eye)
+    def with_tangents(fn):  # as the fitter forms them
+        return lambda q, *a: _value_and_jacfwd(lambda p: fn(p, *a), q)
 
     variants = {
         "before he_dd": (direct(old), (wi, wo)),

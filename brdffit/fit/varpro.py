@@ -293,9 +293,16 @@ def compressed_residual(normal_equations):
 
 
 def _value_and_jacfwd(fn, u):
-    """(fn(u), ∂fn/∂u) with the p tangents batched through one forward pass (`jax.jacfwd`'s vmap of a JVP;
-    measured 1.8× faster than `jax.linearize` + vmap for He's lobe)."""
-    value, jac = jax.vmap(lambda t: jax.jvp(fn, (u,), (t,)), out_axes=(None, -1))(jnp.eye(u.shape[0], dtype=u.dtype))
+    """(fn(u), ∂fn/∂u): `jax.linearize` (the primal and the tangent rule's partials once), then its linear map
+    applied to the p basis vectors under `vmap`.
+
+    Measured 2026-12-24 on the 2-core CPU: He's lobe (a custom JVP rule whose partials are formed once,
+    brdffit.models.he) on the standard set, value + 3 tangents 0.412 → 0.237 s at (σ0, τ, η) = (0.7, 28, 1.5)
+    and 0.685 → 0.479 s at (0.2207, 28, 1.5) against `jax.jacfwd`'s vmap of a JVP. He fits on five NBRDFs
+    (default config, two alternating runs): 1.33× faster median, the same errors to the last bit and the same
+    steps (benchmarks/RESULTS.md). Before He's rule existed the vmap of a JVP measured 1.8× faster than this."""
+    value, linear = jax.linearize(fn, u)
+    jac = jax.vmap(linear, out_axes=-1)(jnp.eye(u.shape[0], dtype=u.dtype))
     return value, jac
 
 

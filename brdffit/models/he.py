@@ -60,10 +60,10 @@ Numerics: float64 throughout; batched, no Python loops over samples.
 * Derivatives. `lobe_prepared` has a custom forward-mode rule with hand-written partials ∂f/∂σ0, ∂f/∂τ,
   ∂f/∂η (through r for S and x: dS1/da, dK/da = −2e^{−a²}/√π, the 4 Newton steps differentiated step by step;
   dT = (U − T) dg − V dE for the series, U = Σ (m/g) t_m, V = Σ t_m/m summed in the same loop); they are
-  formed once per evaluation whatever the number of tangents (the fitter's jacfwd of 3), and the tangent is
-  linear in them, so reverse mode works too. They are finite everywhere above the horizon: every branch that
-  would be inf/NaN where it is not selected (cot θ = ∞ at θ = 0, erfc of large arguments, g^m/m! overflow when
-  ĝ > 19, 1/g when ĝ ≤ 18, √ln f0 at f0 ≤ 1) is fed safe inputs ("double where").
+  formed once per evaluation whatever the number of tangents (the fitter's 3, `varpro._value_and_jacfwd`),
+  and the tangent is linear in them, so reverse mode works too. They are finite everywhere above the horizon:
+  every branch that would be inf/NaN where it is not selected (cot θ = ∞ at θ = 0, erfc of large arguments,
+  g^m/m! overflow when ĝ > 19, 1/g when ĝ ≤ 18, √ln f0 at f0 ≤ 1) is fed safe inputs ("double where").
 * One pair at a time under `jax.vmap` (the renderer shades per ray): `he_dd` of a single pair carries a
   batching rule (`jax.custom_batching.custom_vmap`) that evaluates the vmapped batch as one array call, so the
   series is packed across the batch (not run for every ray, which made He's sphere renders ≈ 2× slower); its
@@ -283,8 +283,8 @@ def _lobe_jvp(primals, tangents):
     dgeom = tangents[3]
     if not all(type(t) is SymbolicZero for t in jax.tree_util.tree_leaves(dgeom)):
         raise NotImplementedError("he.lobe_prepared: derivatives with respect to the prepared geometry")
-    # the barrier materialises the partials once: fused into the tangent outputs (3 of them under the fitter's
-    # jacfwd) XLA would recompute them per output (measured 2x slower)
+    # the barrier materialises the partials once: fused into the tangent outputs (3 of them in a fitter step)
+    # XLA would recompute them per output (measured 2x slower)
     f, (j_s, j_t, j_e) = jax.lax.optimization_barrier(_lobe_terms(sigma0, tau, eta, geom, derivs=True))
     out = jnp.zeros_like(f)
     for jac, dp in ((j_s, tangents[0]), (j_t, tangents[1]), (j_e, tangents[2])):
