@@ -227,7 +227,7 @@ def main(argv=None) -> int:
     import brdffit
 
     brdffit.enable_x64()  # the fitter and the metric run in float64
-    from brdffit.data import shared_data_dir
+    from brdffit.data import SHARED_DATA_MISSING, shared_data_dir
     from brdffit.data.sources import load_materials
     from brdffit.fit import FitConfig, fit_sampled, sample_materials
     from brdffit.measure import measurement_set
@@ -259,8 +259,7 @@ def main(argv=None) -> int:
 
     shared = shared_data_dir()
     if shared is None and not all(n.endswith(".h5") for n in names):
-        print("no shared data (../shared/data beside the repository, or BRDFFIT_SHARED_DATA): "
-              "pass the materials as .h5 paths", file=sys.stderr)
+        print(f"{SHARED_DATA_MISSING}: pass the materials as .h5 paths", file=sys.stderr)
         return 2
     paths = [Path(n) if n.endswith(".h5") else shared / "merl_nbrdf" / f"{n}.h5" for n in names]
     materials = load_materials([str(p) for p in paths])

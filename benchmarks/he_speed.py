@@ -5,7 +5,7 @@ prepared lobe), loaded from git into this process; "after" is the working tree's
 process, interleaved, so that the ratio is comparable on a shared machine (the load average is printed).
 
 * Lobe: on the full standard set (`measurement_set(1)`, ~910k bins) at a few (σ0, τ, η): the value, and the
-  value with its three forward-mode tangents as the fitter forms them (`varpro._value_and_jacfwd`:
+  value with its three forward-mode tangents as the fitter forms them (`varpro.value_and_tangents`:
   `jax.linearize`, its linear map vmapped over the basis of the shape params). Before: `he_dd(σ0, τ, η, wi,
   wo)`; after: the same `he_dd` (it prepares the geometry inside every call, what the fitter gets without a
   prepared-geometry hook) and `lobe_prepared` on a geometry prepared once (what it gets with one). Median of
@@ -83,7 +83,7 @@ def lobe_table(old, reps):
     import jax
     import jax.numpy as jnp
 
-    from brdffit.fit.varpro import _value_and_jacfwd
+    from brdffit.fit.varpro import value_and_tangents
     from brdffit.measure import measurement_set
     from brdffit.models import he
 
@@ -100,7 +100,7 @@ def lobe_table(old, reps):
         return he.lobe_prepared({"sigma": q[0], "tau": q[1], "eta": q[2]}, geom)
 
     def with_tangents(fn):  # as the fitter forms them
-        return lambda q, *a: _value_and_jacfwd(lambda p: fn(p, *a), q)
+        return lambda q, *a: value_and_tangents(lambda p: fn(p, *a), q)
 
     variants = {
         "before he_dd": (direct(old), (wi, wo)),
@@ -221,12 +221,11 @@ def main(argv=None) -> int:
     old = _old_module(args.before)
     lobe_table(old, args.reps)
     if not args.no_fits:
-        from brdffit.data import shared_data_dir
+        from brdffit.data import SHARED_DATA_MISSING, shared_data_dir
 
         shared = shared_data_dir()
         if shared is None:
-            print("no shared data (../shared/data beside the repository, or BRDFFIT_SHARED_DATA): "
-                  "the fit table needs the NBRDFs; use --no-fits", file=sys.stderr)
+            print(f"{SHARED_DATA_MISSING}: the fit table needs the NBRDFs; use --no-fits", file=sys.stderr)
             return 2
         print()
         fit_table(old, [n.strip() for n in args.materials.split(",") if n.strip()], shared / "merl_nbrdf")

@@ -15,7 +15,7 @@ from pathlib import Path
 import jax
 
 import brdffit
-from brdffit.data import shared_data_dir
+from brdffit.data import SHARED_DATA_MISSING, shared_data_dir
 from brdffit.data.nbrdf import nbrdf_eval, read_nbrdf
 from brdffit.measure import standard_set
 
@@ -31,7 +31,7 @@ def main(argv=None) -> int:
     else:
         shared = shared_data_dir()
         if shared is None:
-            print("no shared data found; pass an NBRDF .h5", file=sys.stderr)
+            print(f"{SHARED_DATA_MISSING}; pass an NBRDF .h5", file=sys.stderr)
             return 2
         path = shared / "merl_nbrdf" / "gold-metallic-paint.h5"
     weights = read_nbrdf(path)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 def main(argv):
     import brdffit
-    from brdffit.data import shared_data_dir
+    from brdffit.data import SHARED_DATA_MISSING, shared_data_dir
     from brdffit.data.sources import load_materials
     from brdffit.fit import engine
 
@@ -28,7 +28,7 @@ def main(argv):
     setting, out_path, specs = argv[0], argv[1], argv[2:]
     shared = shared_data_dir()
     if shared is None:
-        raise SystemExit("no shared data (../shared/data beside the repository, or BRDFFIT_SHARED_DATA)")
+        raise SystemExit(SHARED_DATA_MISSING)
     if setting == "off":
         engine.FULL_SET_DTOL = None  # read when the fitter is traced: before the first fit
     res = {}

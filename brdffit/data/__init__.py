@@ -20,6 +20,10 @@ from pathlib import Path
 _DEFAULT_SHARED_DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
 
 
+#: What a script says when `shared_data_dir()` finds nothing.
+SHARED_DATA_MISSING = "no shared data (../shared/data beside the repository, or BRDFFIT_SHARED_DATA)"
+
+
 def shared_data_dir() -> Path | None:
     """The shared data folder (`merl_nbrdf/`, `published_fits/`), or None when this machine lacks it."""
     env = os.environ.get("BRDFFIT_SHARED_DATA")

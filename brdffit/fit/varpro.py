@@ -190,7 +190,7 @@ class Projection:
         if not self.p:
             return lobes_of(u), []
         if self.model.rgb_lobe:  # an expensive lobe (He's series): its primal once, p tangents batched
-            lob, tang = _value_and_jacfwd(lobes_of, u)  # (L, 3, N), (L, 3, N, p)
+            lob, tang = value_and_tangents(lobes_of, u)  # (L, 3, N), (L, 3, N, p)
             return lob, [tang[..., i] for i in range(self.p)]
         # p plain JVPs: XLA's unbatched tangent code is the faster one for the cheap lobes
         eye = jnp.eye(self.p, dtype=u.dtype)
@@ -292,7 +292,7 @@ def compressed_residual(normal_equations):
     return fn
 
 
-def _value_and_jacfwd(fn, u):
+def value_and_tangents(fn, u):
     """(fn(u), ∂fn/∂u): `jax.linearize` (the primal and the tangent rule's partials once), then its linear map
     applied to the p basis vectors under `vmap`.
 

@@ -60,7 +60,7 @@ Numerics: float64 throughout; batched, no Python loops over samples.
 * Derivatives. `lobe_prepared` has a custom forward-mode rule with hand-written partials ∂f/∂σ0, ∂f/∂τ,
   ∂f/∂η (through r for S and x: dS1/da, dK/da = −2e^{−a²}/√π, the 4 Newton steps differentiated step by step;
   dT = (U − T) dg − V dE for the series, U = Σ (m/g) t_m, V = Σ t_m/m summed in the same loop); they are
-  formed once per evaluation whatever the number of tangents (the fitter's 3, `varpro._value_and_jacfwd`),
+  formed once per evaluation whatever the number of tangents (the fitter's 3, `varpro.value_and_tangents`),
   and the tangent is linear in them, so reverse mode works too. They are finite everywhere above the horizon:
   every branch that would be inf/NaN where it is not selected (cot θ = ∞ at θ = 0, erfc of large arguments,
   g^m/m! overflow when ĝ > 19, 1/g when ĝ ≤ 18, √ln f0 at f0 ≤ 1) is fed safe inputs ("double where").
