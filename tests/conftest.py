@@ -1,8 +1,8 @@
 """Shared test helpers.
 
-The project's shared data (`shared/` beside the repository root: NBRDF networks, published fits) is read in
-place, never copied into the repository; tests that need it use the fixtures below, which skip with a clear
-reason on a machine that lacks it.
+The project's shared data (NBRDF networks, published fits: `shared/data` beside the repository root, or the
+folder `BRDFFIT_SHARED_DATA` names, `brdffit.data.shared_data_path`) is read in place, never copied into the
+repository; tests that need it use the fixtures below, which skip with a clear reason on a machine that lacks it.
 """
 
 import os
@@ -21,9 +21,11 @@ def _legacy_cpu_runtime() -> None:
     Measured on the 2-core machine (SGD's registry recovery test): XLA compilation of the fit's program 54 s →
     32 s and its run 7.7 s → 2.3 s; the suite is dominated by compiling small programs and running them on small
     measurement sets, where the legacy runtime's lower per-op overhead shows. Numerics are the same programs.
-    The flag is deprecated (XLA warns), and an unknown XLA flag aborts the process, so it is probed once in a
-    subprocess and set only if accepted; `BRDFFIT_TEST_XLA_RUNTIME=default` turns this off. The package itself
-    never sets it (users get the default runtime)."""
+    The flag is deprecated, and an unknown XLA flag aborts the process, so it is probed once in a subprocess and
+    set only if accepted; `BRDFFIT_TEST_XLA_RUNTIME=default` turns this off. The package itself never sets it
+    (users get the default runtime). jaxlib 0.10, which CI installs today, accepts the flag, but XLA warns
+    that it "is no longer supported": the measurement above was made on an older jaxlib that still had the
+    legacy runtime (as the lowest versions `.ci/lowest` installs may)."""
     flag = "--xla_cpu_use_thunk_runtime=false"
     if os.environ.get("BRDFFIT_TEST_XLA_RUNTIME") == "default" or "thunk_runtime" in os.environ.get("XLA_FLAGS", ""):
         return
@@ -38,6 +40,8 @@ _legacy_cpu_runtime()  # before jax is imported (XLA reads XLA_FLAGS when the CP
 # the command line keeps compiled programs in ~/.cache (brdffit.compile_cache); the suite writes nothing there
 # (tests/test_compile_cache.py gives the cache a directory of its own)
 os.environ["BRDFFIT_COMPILE_CACHE"] = "off"
+
+from shared_data import NBRDF_DIR, PUBLISHED_DIR, need_shared  # noqa: E402
 
 import brdffit  # noqa: E402
 
@@ -69,30 +73,13 @@ def pytest_unconfigure(config):
         shutil.rmtree(os.environ[_SUITE_CACHE], ignore_errors=True)
 
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-SHARED_DATA = SHARED / "data"
-NBRDF_DIR = SHARED_DATA / "merl_nbrdf"
-PUBLISHED_DIR = SHARED_DATA / "published_fits"
-
-
-def _need(path: Path) -> Path:
-    if not path.is_dir():
-        pytest.skip(f"shared data not found at {path} (the folder beside the repository root)")
-    return path
-
-
-@pytest.fixture(scope="session")
-def shared_dir() -> Path:
-    return _need(SHARED)
-
-
 @pytest.fixture(scope="session")
 def nbrdf_dir() -> Path:
-    """../shared/data/merl_nbrdf: the NBRDF networks of the 100 MERL materials."""
-    return _need(NBRDF_DIR)
+    """<shared data>/merl_nbrdf: the NBRDF networks of the 100 MERL materials."""
+    return need_shared(NBRDF_DIR)
 
 
 @pytest.fixture(scope="session")
 def published_dir() -> Path:
-    """../shared/data/published_fits: the published per-material fits (.fit)."""
-    return _need(PUBLISHED_DIR)
+    """<shared data>/published_fits: the published per-material fits (.fit)."""
+    return need_shared(PUBLISHED_DIR)

@@ -4,19 +4,18 @@ from __future__ import annotations
 
 import math
 import re
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from shared_data import PUBLISHED_DIR, need_shared
 
 import brdffit  # noqa: F401  (enables float64)
 import brdffit.models.he as he
 from brdffit.models import get_model
 
-SHARED = Path(__file__).resolve().parents[2] / "shared"
-HE_FITS = SHARED / "data" / "published_fits" / "ngan_he.fit"
+HE_FITS = PUBLISHED_DIR / "ngan_he.fit"
 
 EPS = 2.220446049250313e-16
 LAM = (0.645, 0.526, 0.444)
@@ -302,8 +301,7 @@ _FIT_RE = re.compile(
 
 @pytest.fixture(scope="module")
 def published_fits():
-    if not HE_FITS.is_file():
-        pytest.skip(f"published He fits not found at {HE_FITS} (the shared folder beside the repo is absent)")
+    need_shared(HE_FITS)
     fits = {}
     for line in HE_FITS.read_text().splitlines():
         if not line.strip() or line.lstrip().startswith("#"):

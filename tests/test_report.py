@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from shared_data import NBRDF_DIR
 
 from brdffit import report
 from brdffit.cli import report as report_command
@@ -165,7 +166,7 @@ def test_merl_class_table_covers_the_nbrdf_set():
     assert set(classes.values()) <= set(report.CLASSES)
     for cls in report.FIGURE_CLASSES:
         assert cls in classes.values()
-    nbrdf = Path(__file__).resolve().parents[2] / "shared" / "data" / "merl_nbrdf"
+    nbrdf = NBRDF_DIR
     if nbrdf.is_dir():
         assert {p.stem for p in nbrdf.glob("*.h5")} == set(classes)
 

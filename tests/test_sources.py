@@ -109,3 +109,23 @@ def test_bad_files_inside_a_directory_name_the_file(tmp_path):
         load_materials(tmp_path)
     with pytest.raises(DataError, match="no materials given"):
         load_materials([])
+
+
+def test_the_shared_data_folder_follows_brdffit_shared_data(monkeypatch, tmp_path):
+    """`BRDFFIT_SHARED_DATA` names the shared data folder for the package (`shared_data_dir`, which the
+    benchmarks use) and for the tests (tests/shared_data.py, behind the `nbrdf_dir` and `published_dir`
+    fixtures); without it, ../shared/data beside the repository."""
+    import shared_data
+
+    from brdffit.data import _DEFAULT_SHARED_DATA, shared_data_dir, shared_data_path
+
+    monkeypatch.delenv("BRDFFIT_SHARED_DATA", raising=False)
+    assert shared_data_path() == _DEFAULT_SHARED_DATA
+    monkeypatch.setenv("BRDFFIT_SHARED_DATA", str(tmp_path / "absent"))
+    assert shared_data_path() == tmp_path / "absent" and shared_data_dir() is None
+    monkeypatch.setenv("BRDFFIT_SHARED_DATA", str(tmp_path))
+    assert shared_data_dir() == tmp_path
+    # the tests read the folder the variable named when the run started (or the default)
+    assert shared_data.SHARED_DATA == shared_data.NBRDF_DIR.parent == shared_data.PUBLISHED_DIR.parent
+    with pytest.raises(pytest.skip.Exception, match="absent.*BRDFFIT_SHARED_DATA"):
+        shared_data.need_shared(tmp_path / "absent")

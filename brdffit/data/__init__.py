@@ -24,8 +24,14 @@ _DEFAULT_SHARED_DATA = Path(__file__).resolve().parents[3] / "shared" / "data"
 SHARED_DATA_MISSING = "no shared data (../shared/data beside the repository, or BRDFFIT_SHARED_DATA)"
 
 
-def shared_data_dir() -> Path | None:
-    """The shared data folder (`merl_nbrdf/`, `published_fits/`), or None when this machine lacks it."""
+def shared_data_path() -> Path:
+    """Where the shared data folder (`merl_nbrdf/`, `published_fits/`) is looked for: `BRDFFIT_SHARED_DATA`, else
+    ../shared/data beside the repository; it may not exist (`shared_data_dir`)."""
     env = os.environ.get("BRDFFIT_SHARED_DATA")
-    path = Path(env) if env else _DEFAULT_SHARED_DATA
+    return Path(env) if env else _DEFAULT_SHARED_DATA
+
+
+def shared_data_dir() -> Path | None:
+    """The shared data folder (`shared_data_path`), or None when this machine lacks it."""
+    path = shared_data_path()
     return path if path.is_dir() else None
