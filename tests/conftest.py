@@ -25,7 +25,9 @@ def _legacy_cpu_runtime() -> None:
     set only if accepted; `BRDFFIT_TEST_XLA_RUNTIME=default` turns this off. The package itself never sets it
     (users get the default runtime). jaxlib 0.10, which CI installs today, accepts the flag, but XLA warns
     that it "is no longer supported": the measurement above was made on an older jaxlib that still had the
-    legacy runtime (as the lowest versions `.ci/lowest` installs may)."""
+    legacy runtime (as the lowest versions `.ci/lowest` installs may). On jaxlib 0.10 it changes nothing:
+    the four slowest recovery tests (sgd, epd, student-t, he; `-n 2`) took 83 and 80 s with
+    `BRDFFIT_TEST_XLA_RUNTIME=default` and 85 and 85 s with the flag, alternating (2026-12-24)."""
     flag = "--xla_cpu_use_thunk_runtime=false"
     if os.environ.get("BRDFFIT_TEST_XLA_RUNTIME") == "default" or "thunk_runtime" in os.environ.get("XLA_FLAGS", ""):
         return
