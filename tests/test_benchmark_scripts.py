@@ -104,3 +104,19 @@ def test_a_stale_reference_is_found():
         "line 4: brdffit.models.he.NO_SUCH: no such attribute",
         "line 6: DampedGaussNewton.no_such_method: no such attribute",
     ]
+
+
+def test_compile_time_measures_a_fit_program():
+    """benchmarks/compile_time.py lowers and compiles the engine's batch fit program (the cheapest model's, on
+    quick sets): both stages take time, the program has StableHLO lines and fusions, and Lambert's has no while
+    loop (no shape params: no LM run, only the albedos' NNLS)."""
+    import importlib.util
+
+    from brdffit.fit import FitConfig
+
+    spec = importlib.util.spec_from_file_location("compile_time", BENCHMARKS / "compile_time.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    lower, comp, lines, whiles, fusions = mod.compile_costs(
+        "lambert", FitConfig(coarse_stride=(4, 8, 16), full_stride=(2, 4, 8)))
+    assert lower > 0 and comp > 0 and lines > 100 and fusions > 0 and whiles == 0
