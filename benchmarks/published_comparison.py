@@ -12,13 +12,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from pathlib import Path
 
 import jax
 import numpy as np
 
 import brdffit
 from brdffit import metrics
+from brdffit.data import SHARED_DATA_MISSING, shared_data_dir
 from brdffit.data.published import load_published
 from brdffit.data.sources import load_materials
 from brdffit.fit import FitConfig, fit_sampled, sample_materials
@@ -26,7 +26,6 @@ from brdffit.measure import measurement_set
 from brdffit.models import get_model
 from brdffit.results import read_results
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 NGAN = ["ward", "ward-duer", "blinn-phong", "lafortune", "cook-torrance", "ashikhmin-shirley", "he"]
 
 
@@ -44,7 +43,11 @@ def main(argv=None):
     ap.add_argument("--results", default=None, help="score this results.jsonl instead of fitting")
     ap.add_argument("--out", default=None, help="write rows as JSON lines here")
     args = ap.parse_args(argv)
-    published = load_published(SHARED / "published_fits")
+    shared = shared_data_dir()
+    if shared is None:
+        print(SHARED_DATA_MISSING, file=sys.stderr)
+        return 2
+    published = load_published(shared / "published_fits")
     models = args.models.split(",")
     names = sorted({m for (m, _) in published})
     if args.materials:
@@ -55,7 +58,7 @@ def main(argv=None):
     mset = measurement_set(1)
     rows = []
     for name in names:
-        mat = load_materials(str(SHARED / "merl_nbrdf" / f"{name}.h5"))[0]
+        mat = load_materials(str(shared / "merl_nbrdf" / f"{name}.h5"))[0]
         data_c, data_f = sample_materials([mat], FitConfig())
         for model in models:
             if (name, model) not in published:
