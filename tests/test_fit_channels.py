@@ -61,3 +61,36 @@ def test_assemble_orders_coordinates_like_the_fitter():
 def test_a_model_with_shared_shape_params_is_not_separable():
     with pytest.raises(ValueError, match="not channel-separable"):
         channels.channel_model(get_model("ggx"))
+
+
+def test_a_fit_with_its_g1_switched_off_is_polished_again_from_the_mild_correction():
+    """SGD's `restart_at_upper` (docs/fitting.md, "Separable channels"): a channel fit that ends with θ0 at π/2 has
+    G1 ≡ 1, where Λ, c and k have no gradient. Noise-free data of a real correction (θ0 = 0.4), the fit's point
+    at that trap (the lobe's other params true): the restart reaches the data (cost < 1e-12 of the data's, error
+    < 1e-6 of its RMS) and adds its steps; at a point with θ0 inside its box nothing runs (the same u, steps and
+    flag back)."""
+    import jax
+
+    from brdffit.fit import engine
+    from brdffit.fit.varpro import target
+
+    one = channels.channel_model(get_model("sgd"))
+    space = one.fit_space()
+    mset = measurement_set((3, 6, 12))
+    truth = {"alpha": 0.08, "p": 0.7, "F0": 0.9, "F1": 0.1, "Lambda": 2.0, "c": 0.3, "k": 4.0, "theta0": 0.4}
+    data = one.eval(one.params_from({**truth, "kd": [0.05] * 3, "ks": [0.6] * 3}), mset.wi, mset.wo)
+    tg = target(mset, data)
+    proj = engine.projection(one)
+    config = engine.FitConfig()
+    restart = jax.jit(lambda u: engine._restart_at_upper(proj, space, u, jnp.asarray(7), jnp.asarray(False), tg,
+                                                         config))
+    trap = jnp.asarray(fs.coordinates_of(space, {**truth, "Lambda": 1e8, "c": 1e-6, "k": 5.0, "theta0": np.pi / 2}))
+    assert fs.at_bound(space, trap) and float(proj.cost(trap, tg)) > 1e-4 * float(jnp.sum(tg.data**2 * tg.s2))
+    u, n, conv = restart(trap)
+    assert float(proj.cost(u, tg)) < 1e-12 * float(jnp.sum(tg.data**2 * tg.s2)) and int(n) > 7 and bool(conv)
+    rms = float(metrics.ngan_error(jnp.zeros_like(data), data, mset))
+    fitted = one.eval(one.params_from(engine.named_params(proj, u, tg)), mset.wi, mset.wo)
+    assert float(metrics.ngan_error(fitted, data, mset)) < 1e-6 * rms
+    inside = jnp.asarray(fs.coordinates_of(space, truth))
+    u2, n2, conv2 = restart(inside)
+    assert np.array_equal(np.asarray(u2), np.asarray(inside)) and int(n2) == 7 and not bool(conv2)

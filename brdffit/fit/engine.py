@@ -189,6 +189,25 @@ FULL_SET_DTOL = 1e-9
 E2_STARTS = 2
 
 
+def _restart_at_upper(proj, space, u, n, conv, tg: Target, config: FitConfig):
+    """The model's `FitSpace.restart_at_upper` after the polish: where `param` ended at its upper bound (box
+    coordinate ≥ 1 − 1e-6), LM on the same set from u with `params` at their start values; the lower cost of
+    the two is kept (so the fit's cost never rises), its steps added. Elsewhere u is returned unchanged."""
+    name, reset = space.restart_at_upper
+    starts = {**{p.name: p.default for p in space.params}, **dict(space.start_values)}
+    coords = fs.coordinates(space)
+    at = jnp.asarray([i for i, (p, _) in enumerate(coords) if p.name == name])
+    idx = jnp.asarray([i for i, (p, _) in enumerate(coords) if p.name in reset])
+    u_reset = jnp.asarray([fs.from_param(p, starts[p.name]) for p, _ in coords if p.name in reset], u.dtype)
+
+    def again(_):
+        u2, cost2, n2, conv2, _ = _solve(proj, u.at[idx].set(u_reset), tg, config, dtol=FULL_SET_DTOL)
+        take = cost2 < proj.cost(u, tg)
+        return jnp.where(take, u2, u), n + n2, jnp.where(take, conv2, conv)
+
+    return jax.lax.cond(jnp.any(u[at] >= 1.0 - 1e-6), again, lambda _: (u, n, conv), None)
+
+
 def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, mset_f, config: FitConfig,
             n_channels: int = 3):
     """Löw's E2 fit after the Ngan fit (brdffit.fit.log_residual); returns (params, steps, converged).
@@ -275,6 +294,8 @@ def _one_fitter(model: Model, config: FitConfig, e2_channels: int = 3):
                 u = jnp.where(take, u2, u)
                 n = n + n2
                 conv = jnp.where(take, conv2, False)
+                if space.restart_at_upper:
+                    u, n, conv = _restart_at_upper(proj, space, u, n, conv, tg_f, config)
         params = named_params(proj, u, tg_f)
         if config.metric == "low-e2":
             params, n2, conv = _fit_e2(proj, space, grid, u, params, tg_c, data_c, data_f, mset_c, mset_f, config,

@@ -107,6 +107,8 @@ SGD = register(
             grid_params=("alpha", "p", "F0"),
             start_values=(("F1", 0.1), ("Lambda", 1.0), ("c", 0.1), ("k", 5.0), ("theta0", 0.4)),
             jointly_determined=("Lambda", "c", "k", "theta0"),
+            # θ0 at π/2 is G1 ≡ 1, where LM cannot move the other three: polish again from the mild correction
+            restart_at_upper=("theta0", ("Lambda", "c", "k", "theta0")),
             identifiable=(
                 ("alpha", 0.01, 0.3), ("p", 0.2, 1.2), ("F0", 0.5, 1.5), ("F1", 0.0, 0.5), ("Lambda", 0.5, 3.0),
                 ("c", 0.01, 1.0), ("k", 2.0, 10.0), ("theta0", 0.0, 0.8),

@@ -53,6 +53,10 @@ class FitSpace:
       Ngan error is a sum of three independent one-channel problems; the fitter solves them apart (three fits
       of one channel's coordinates instead of one of all three channels': a third of the tangents per bin and
       a block-diagonal problem, `brdffit.fit.engine`).
+    - `restart_at_upper`: (param, params) — where the polished fit ends with `param` at its upper bound, the
+      polish is run once more from that point with `params` set to their start values, and the lower cost is
+      kept (docs/fitting.md, "Separable channels"). SGD: θ0 = π/2 switches its fitted G1 off, a basin whose four
+      G1 params have no gradient; restarting from the mild correction lowered 25 of 64 such NBRDF channel fits.
     """
 
     params: tuple[Param, ...]
@@ -69,6 +73,7 @@ class FitSpace:
     grid_params: tuple[str, ...] = ()
     start_values: tuple[tuple[str, float], ...] = ()
     separable: bool = False
+    restart_at_upper: tuple[str, tuple[str, ...]] | tuple = ()
 
     def model_params_of(self, coordinate: str) -> tuple[str, ...]:
         """The model params a fit coordinate sets (itself when it is one)."""
