@@ -191,21 +191,21 @@ E2_STARTS = 2
 
 def _restart_at_upper(proj, space, u, n, conv, tg: Target, config: FitConfig):
     """The model's `FitSpace.restart_at_upper` after the polish: where `param` ended at its upper bound (box
-    coordinate ≥ 1 − 1e-6), LM on the same set from u with `params` at their start values; the lower cost of
-    the two is kept (so the fit's cost never rises), its steps added. Elsewhere u is returned unchanged."""
+    coordinate within `brdffit.fit.space.AT_BOUND_TOL` of 1), LM on the same set from u with `params` at their
+    start values (`brdffit.fit.space.start_coordinate`); the lower cost of the two is kept (so the fit's cost
+    never rises), its steps added. Elsewhere u is returned unchanged."""
     name, reset = space.restart_at_upper
-    starts = {**{p.name: p.default for p in space.params}, **dict(space.start_values)}
     coords = fs.coordinates(space)
     at = jnp.asarray([i for i, (p, _) in enumerate(coords) if p.name == name])
     idx = jnp.asarray([i for i, (p, _) in enumerate(coords) if p.name in reset])
-    u_reset = jnp.asarray([fs.from_param(p, starts[p.name]) for p, _ in coords if p.name in reset], u.dtype)
+    u_reset = jnp.asarray([fs.start_coordinate(space, p) for p, _ in coords if p.name in reset], u.dtype)
 
     def again(_):
         u2, cost2, n2, conv2, _ = _solve(proj, u.at[idx].set(u_reset), tg, config, dtol=FULL_SET_DTOL)
         take = cost2 < proj.cost(u, tg)
         return jnp.where(take, u2, u), n + n2, jnp.where(take, conv2, conv)
 
-    return jax.lax.cond(jnp.any(u[at] >= 1.0 - 1e-6), again, lambda _: (u, n, conv), None)
+    return jax.lax.cond(jnp.any(u[at] >= 1.0 - fs.AT_BOUND_TOL), again, lambda _: (u, n, conv), None)
 
 
 def _fit_e2(proj, space, grid, u, params, tg_c: Target, data_c, data_f, mset_c, mset_f, config: FitConfig,

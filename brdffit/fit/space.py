@@ -86,6 +86,12 @@ def space_shape(space: FitSpace, u) -> dict:
     return space.to_shape(values)
 
 
+def start_coordinate(space: FitSpace, p: Param) -> float:
+    """The box coordinate where a fit param starts when the start grid does not span it: its
+    `space.start_values` entry, else its `Param` default."""
+    return from_param(p, dict(space.start_values).get(p.name, p.default))
+
+
 def coordinates_of(space: FitSpace, params: dict) -> np.ndarray | None:
     """The box coordinates of a fit's params (the inverse of `space_shape`), or None where the space's coordinates
     are not the model's params (a reparametrisation such as Lafortune's ψ) or do not give them back to 1e-12."""
@@ -131,9 +137,8 @@ def grid(space: FitSpace, total: int) -> np.ndarray:
     axes = [np.linspace(0.02, 0.98, per) for _ in range(d)]
     points = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, d)
     tied = np.empty((points.shape[0], len(space.params)))
-    start = dict(space.start_values)
     for j, p in enumerate(space.params):
-        tied[:, j] = points[:, spanned.index(p)] if p in spanned else from_param(p, start.get(p.name, p.default))
+        tied[:, j] = points[:, spanned.index(p)] if p in spanned else start_coordinate(space, p)
     return tied @ _tie_matrix(space).T
 
 
@@ -155,7 +160,11 @@ def start_order(costs, d: int):
     return jnp.lexsort((costs, ~is_min.ravel()))
 
 
-def at_bound(space: FitSpace, u, tol: float = 1e-6) -> list[str]:
+#: a box coordinate within this of 0 or 1 has ended at its bound (`at_bound`, the engine's `restart_at_upper`)
+AT_BOUND_TOL = 1e-6
+
+
+def at_bound(space: FitSpace, u, tol: float = AT_BOUND_TOL) -> list[str]:
     """The model params set by a coordinate that ended within `tol` of its box bound (in the model's terms:
     Lafortune's ψ at a bound reports cxy, cz)."""
     out: list[str] = []
