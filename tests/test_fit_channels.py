@@ -78,19 +78,25 @@ def test_a_fit_with_its_g1_switched_off_is_polished_again_from_the_mild_correcti
     space = one.fit_space()
     mset = measurement_set((3, 6, 12))
     truth = {"alpha": 0.08, "p": 0.7, "F0": 0.9, "F1": 0.1, "Lambda": 2.0, "c": 0.3, "k": 4.0, "theta0": 0.4}
-    data = one.eval(one.params_from({**truth, "kd": [0.05] * 3, "ks": [0.6] * 3}), mset.wi, mset.wo)
+    data = jax.jit(one.eval)(one.params_from({**truth, "kd": [0.05] * 3, "ks": [0.6] * 3}), mset.wi, mset.wo)
     tg = target(mset, data)
     proj = engine.projection(one)
     config = engine.FitConfig()
-    restart = jax.jit(lambda u: engine._restart_at_upper(proj, space, u, jnp.asarray(7), jnp.asarray(False), tg,
-                                                         config))
-    trap = jnp.asarray(fs.coordinates_of(space, {**truth, "Lambda": 1e8, "c": 1e-6, "k": 5.0, "theta0": np.pi / 2}))
-    assert fs.at_bound(space, trap) and float(proj.cost(trap, tg)) > 1e-4 * float(jnp.sum(tg.data**2 * tg.s2))
-    u, n, conv = restart(trap)
-    assert float(proj.cost(u, tg)) < 1e-12 * float(jnp.sum(tg.data**2 * tg.s2)) and int(n) > 7 and bool(conv)
+
+    @jax.jit
+    def restart(u0):  # one program: the restart, and the costs and error the test reads (eager ops compile apiece)
+        u, n, conv = engine._restart_at_upper(proj, space, u0, jnp.asarray(7), jnp.asarray(False), tg, config)
+        fitted = one.eval(one.params_from(engine.named_params(proj, u, tg)), mset.wi, mset.wo)
+        return u, n, conv, proj.cost(u0, tg), proj.cost(u, tg), metrics.ngan_error(fitted, data, mset)
+
+    scale = float(jnp.sum(tg.data**2 * tg.s2))
     rms = float(metrics.ngan_error(jnp.zeros_like(data), data, mset))
-    fitted = one.eval(one.params_from(engine.named_params(proj, u, tg)), mset.wi, mset.wo)
-    assert float(metrics.ngan_error(fitted, data, mset)) < 1e-6 * rms
+    trap = jnp.asarray(fs.coordinates_of(space, {**truth, "Lambda": 1e8, "c": 1e-6, "k": 5.0, "theta0": np.pi / 2}))
+    assert fs.at_bound(space, trap)
+    u, n, conv, cost0, cost, error = restart(trap)
+    assert float(cost0) > 1e-4 * scale
+    assert float(cost) < 1e-12 * scale and int(n) > 7 and bool(conv)
+    assert float(error) < 1e-6 * rms
     inside = jnp.asarray(fs.coordinates_of(space, truth))
-    u2, n2, conv2 = restart(inside)
+    u2, n2, conv2, *_ = restart(inside)
     assert np.array_equal(np.asarray(u2), np.asarray(inside)) and int(n2) == 7 and not bool(conv2)
