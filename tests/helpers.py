@@ -32,6 +32,57 @@ def random_pairs(n, seed=0, grazing=True):
     return wi, wo
 
 
+
+def uniform_hemisphere(rng, m, cos_min=0.02):
+    """m directions uniform in (cos θ, φ) with cos θ in [cos_min, 1)."""
+    c = rng.uniform(cos_min, 1.0, m)
+    ph = rng.uniform(0, 2 * np.pi, m)
+    s = np.sqrt(1 - c**2)
+    return np.stack([s * np.cos(ph), s * np.sin(ph), c], -1)
+
+
+def float32_rounded(v):
+    """v rounded to float32 and back (the precision Mitsuba's scalar variants take directions in)."""
+    return v.astype(np.float32).astype(np.float64)
+
+
+def lobe_pairs(n, seed, alpha=None, cos_min=0.02):
+    """n random direction pairs, both directions with cos θ ≥ cos_min, rounded to float32: uniform in
+    (cos θ, φ); with `alpha`, half of them instead have wo = reflect(wi, h) with h drawn around the normal at
+    slope scale α, so that narrow lobes are sampled where they are not negligible (the comparisons against
+    Mitsuba 3: tests/test_mitsuba.py, tests/test_export_mitsuba.py)."""
+    rng = np.random.default_rng(seed)
+    wi, wo = uniform_hemisphere(rng, n, cos_min), uniform_hemisphere(rng, n, cos_min)
+    if alpha is not None:
+        k = n // 2
+        got_i, got_o = [], []
+        while sum(len(x) for x in got_i) < k:
+            a = uniform_hemisphere(rng, 4 * k, cos_min)
+            h = np.concatenate([-rng.normal(size=(4 * k, 2)) * alpha, np.ones((4 * k, 1))], -1)
+            h /= np.linalg.norm(h, axis=-1, keepdims=True)
+            b = 2 * np.sum(a * h, -1, keepdims=True) * h - a
+            ok = b[:, 2] > cos_min
+            got_i.append(a[ok])
+            got_o.append(b[ok])
+        wi[:k], wo[:k] = np.concatenate(got_i)[:k], np.concatenate(got_o)[:k]
+    return float32_rounded(wi), float32_rounded(wo)
+
+
+def mitsuba_f(bsdf, wi, wo):
+    """f(wi, wo) from a Mitsuba 3 BSDF's eval (which returns f·cos θo) in the local frame, float64 (n, 3). The
+    caller has imported mitsuba and set its variant."""
+    import mitsuba as mi
+
+    ctx = mi.BSDFContext()
+    si = mi.SurfaceInteraction3f()
+    si.sh_frame = mi.Frame3f(mi.Vector3f(0.0, 0.0, 1.0))  # identity: local = world
+    out = np.empty((len(wi), 3))
+    for j, (a, b) in enumerate(zip(wi, wo, strict=True)):
+        si.wi = mi.Vector3f(*a)
+        v = bsdf.eval(ctx, si, mi.Vector3f(*b))
+        out[j] = [v[0], v[1], v[2]]
+    return out / wo[:, 2:3]
+
 def registered(kind=None) -> list[str]:
     """Registry names (in registration order), optionally only the `LinearModel`s (fittable)."""
     return [n for n, m in REGISTRY.items() if kind is None or isinstance(m, kind)]

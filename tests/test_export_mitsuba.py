@@ -16,6 +16,8 @@ try:
 except Exception as exc:  # pragma: no cover - depends on the mitsuba build
     pytest.skip(f"mitsuba has no scalar_rgb variant ({exc})", allow_module_level=True)
 
+from helpers import lobe_pairs, mitsuba_f  # noqa: E402
+
 import brdffit  # noqa: E402,F401
 from brdffit.export import export_results  # noqa: E402
 from brdffit.export.base import max_rel_dev, rel_dev  # noqa: E402
@@ -60,47 +62,6 @@ N_PAIRS = 600
 COS_CUT = float(np.cos(np.radians(80.0)))  # the standard measurement set's θ < 80° (max_rel_dev's domain)
 
 
-def _pairs(n, seed, alpha=0.2):
-    """n random pairs with θi, θo < 80° (the domain max_rel_dev is defined on), rounded to float32 (Mitsuba's
-    precision); half of them with wo near the mirror direction of wi (half vectors drawn at slope scale α) so
-    that lobes are sampled where they are large."""
-    rng = np.random.default_rng(seed)
-
-    def uniform(m):
-        c = rng.uniform(COS_CUT, 1.0, m)
-        ph = rng.uniform(0, 2 * np.pi, m)
-        s = np.sqrt(1 - c**2)
-        return np.stack([s * np.cos(ph), s * np.sin(ph), c], -1)
-
-    wi, wo = uniform(n), uniform(n)
-    k = n // 2
-    got_i, got_o = [], []
-    while sum(len(x) for x in got_i) < k:
-        a = uniform(4 * k)
-        h = np.concatenate([-rng.normal(size=(4 * k, 2)) * alpha, np.ones((4 * k, 1))], -1)
-        h /= np.linalg.norm(h, axis=-1, keepdims=True)
-        b = 2 * np.sum(a * h, -1, keepdims=True) * h - a
-        ok = b[:, 2] > COS_CUT
-        got_i.append(a[ok])
-        got_o.append(b[ok])
-    wi[:k], wo[:k] = np.concatenate(got_i)[:k], np.concatenate(got_o)[:k]
-    f32 = lambda v: v.astype(np.float32).astype(np.float64)
-    return f32(wi), f32(wo)
-
-
-def mitsuba_f(bsdf, wi, wo):
-    """f(wi, wo) from Mitsuba's eval (which returns f·cos θo), float64 (n, 3)."""
-    ctx = mi.BSDFContext()
-    si = mi.SurfaceInteraction3f()
-    si.sh_frame = mi.Frame3f(mi.Vector3f(0.0, 0.0, 1.0))
-    out = np.empty((len(wi), 3))
-    for j, (a, b) in enumerate(zip(wi, wo, strict=True)):
-        si.wi = mi.Vector3f(*a)
-        v = bsdf.eval(ctx, si, mi.Vector3f(*b))
-        out[j] = [v[0], v[1], v[2]]
-    return out / wo[:, 2:3]
-
-
 @pytest.fixture(scope="module")
 def exported(tmp_path_factory):
     out = tmp_path_factory.mktemp("mitsuba") / "export"
@@ -124,7 +85,7 @@ def test_mitsuba_eval_matches_reported_deviation(exported, i):
     model = get_model(rec["model"])
     p = model.params_from(rec["params"])
     alpha = float(np.mean(rec["params"].get("alpha", rec["params"].get("alpha_x", 0.2))))
-    wi, wo = _pairs(N_PAIRS, 40 + i, alpha)
+    wi, wo = lobe_pairs(N_PAIRS, 40 + i, alpha, cos_min=COS_CUT)
     ours = np.asarray(model.eval(p, jnp.asarray(wi), jnp.asarray(wo)))
     dev = np.asarray(rel_dev(jnp.asarray(mitsuba_f(bsdf, wi, wo)), jnp.asarray(ours)))
     if entry["exact"]:

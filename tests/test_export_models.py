@@ -6,6 +6,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
+from helpers import float32_rounded, mitsuba_f, uniform_hemisphere
 
 import brdffit  # noqa: F401
 from brdffit.data.sources import Material
@@ -18,20 +19,12 @@ def _pairs(n, seed):
     """n random direction pairs over the upper hemisphere (uniform in cos θ, φ), rounded to float32; half of
     them with wo near the mirror direction of wi, where specular lobes are large."""
     rng = np.random.default_rng(seed)
-
-    def uniform(m):
-        c = rng.uniform(0.02, 1.0, m)
-        ph = rng.uniform(0, 2 * np.pi, m)
-        s = np.sqrt(1 - c**2)
-        return np.stack([s * np.cos(ph), s * np.sin(ph), c], -1)
-
-    wi, wo = uniform(n), uniform(n)
+    wi, wo = uniform_hemisphere(rng, n), uniform_hemisphere(rng, n)
     k = n // 2
     mirror = wi[:k] * np.array([-1.0, -1.0, 1.0]) + rng.normal(scale=0.05, size=(k, 3))
     mirror[:, 2] = np.abs(mirror[:, 2]) + 0.02
     wo[:k] = mirror / np.linalg.norm(mirror, axis=-1, keepdims=True)
-    f32 = lambda v: v.astype(np.float32).astype(np.float64)
-    return f32(wi), f32(wo)
+    return float32_rounded(wi), float32_rounded(wo)
 
 
 # ------------------------------------------------------------------------------------------ glTF 2.0
@@ -110,8 +103,6 @@ ROUGHCONDUCTOR_CASES = [
 def test_mitsuba_roughconductor_is_mitsuba(case):
     mi = pytest.importorskip("mitsuba", reason="mitsuba 3 is not importable")
     mi.set_variant("scalar_rgb")
-    from test_mitsuba import mitsuba_eval
-
     p = ROUGHCONDUCTOR_CASES[case]
     bsdf = mi.load_dict(
         {
@@ -124,7 +115,7 @@ def test_mitsuba_roughconductor_is_mitsuba(case):
         }
     )
     wi, wo = _pairs(N_PAIRS, 20 + case)
-    ref = mitsuba_eval(bsdf, wi, wo)
+    ref = mitsuba_f(bsdf, wi, wo)
     m = get_model("mitsuba-roughconductor")
     ours = np.asarray(jax.jit(m.eval)(m.params_from(p), jnp.asarray(wi), jnp.asarray(wo)))
     big = ref > 1e-6 * ref.max()

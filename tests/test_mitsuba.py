@@ -18,6 +18,7 @@ except Exception as exc:  # pragma: no cover - depends on the mitsuba build
 
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
+from helpers import lobe_pairs, mitsuba_f  # noqa: E402
 
 import brdffit  # noqa: E402,F401
 import brdffit.models.classic  # noqa: E402,F401
@@ -27,50 +28,6 @@ from brdffit.models import REGISTRY  # noqa: E402
 from brdffit.terms import fresnel  # noqa: E402
 
 N_PAIRS = 1000
-
-
-def _pairs(n, seed, alpha=None):
-    """n random direction pairs over the upper hemisphere, rounded to float32: uniform in (cos θ, φ) for both;
-    with `alpha`, half of them instead have wo = reflect(wi, h) with h drawn around the normal at slope
-    scale α, so that narrow lobes are sampled where they are not negligible."""
-    rng = np.random.default_rng(seed)
-
-    def uniform(m):
-        c = rng.uniform(0.02, 1.0, m)
-        ph = rng.uniform(0, 2 * np.pi, m)
-        s = np.sqrt(1 - c**2)
-        return np.stack([s * np.cos(ph), s * np.sin(ph), c], -1)
-
-    wi, wo = uniform(n), uniform(n)
-    if alpha is not None:
-        k = n // 2
-        wi_l, wo_l = [], []
-        while sum(len(x) for x in wi_l) < k:
-            a = uniform(4 * k)
-            slope = rng.normal(size=(4 * k, 2)) * alpha
-            h = np.concatenate([-slope, np.ones((4 * k, 1))], -1)
-            h /= np.linalg.norm(h, axis=-1, keepdims=True)
-            b = 2 * np.sum(a * h, -1, keepdims=True) * h - a
-            ok = b[:, 2] > 0.02
-            wi_l.append(a[ok])
-            wo_l.append(b[ok])
-        wi[:k] = np.concatenate(wi_l)[:k]
-        wo[:k] = np.concatenate(wo_l)[:k]
-    f32 = lambda v: v.astype(np.float32).astype(np.float64)
-    return f32(wi), f32(wo)
-
-
-def mitsuba_eval(bsdf, wi, wo):
-    """f(wi, wo) from Mitsuba (eval / cos θo), float64 array (n, 3)."""
-    ctx = mi.BSDFContext()
-    si = mi.SurfaceInteraction3f()
-    si.sh_frame = mi.Frame3f(mi.Vector3f(0.0, 0.0, 1.0))  # identity: local = world
-    out = np.empty((len(wi), 3))
-    for j, (a, b) in enumerate(zip(wi, wo, strict=True)):
-        si.wi = mi.Vector3f(*a)
-        v = bsdf.eval(ctx, si, mi.Vector3f(*b))
-        out[j] = [v[0], v[1], v[2]]
-    return out / wo[:, 2:3]
 
 
 def _rgb(v):
@@ -87,8 +44,8 @@ def _compare(ours, ref, rtol):
 
 def test_diffuse():
     kd = np.array([0.8, 0.35, 0.05])
-    wi, wo = _pairs(N_PAIRS, 1)
-    ref = mitsuba_eval(mi.load_dict({"type": "diffuse", "reflectance": _rgb(kd)}), wi, wo)
+    wi, wo = lobe_pairs(N_PAIRS, 1)
+    ref = mitsuba_f(mi.load_dict({"type": "diffuse", "reflectance": _rgb(kd)}), wi, wo)
     m = REGISTRY["lambert"]
     ours = np.asarray(m.eval(m.params_from({"kd": kd}), jnp.asarray(wi), jnp.asarray(wo)))
     _compare(ours, ref, 1e-6)
@@ -133,7 +90,7 @@ def test_roughconductor(dist):
     worst = 0.0
     for ia, alpha in enumerate(ALPHAS):
         for ie, (eta, k) in enumerate(ETA_K):
-            wi, wo = _pairs(N_PAIRS, 100 + 10 * ia + ie, alpha)
+            wi, wo = lobe_pairs(N_PAIRS, 100 + 10 * ia + ie, alpha)
             bsdf = mi.load_dict(
                 {
                     "type": "roughconductor",
@@ -144,7 +101,7 @@ def test_roughconductor(dist):
                     "sample_visible": True,  # irrelevant to eval
                 }
             )
-            ref = mitsuba_eval(bsdf, wi, wo)
+            ref = mitsuba_f(bsdf, wi, wo)
             p = model.params_from({"alpha": alpha, "eta": eta, "k": k, "ks": 1.0})
             ours = np.asarray(ev(p, jnp.asarray(wi), jnp.asarray(wo)))
             worst = max(worst, _compare(ours, ref, RTOL[dist]).max())
@@ -164,7 +121,7 @@ def test_roughplastic_specular_only(dist):
     model = mf.make_microfacet(dist, "smith-separable", "dielectric")
     ev = jax.jit(model.eval)
     for ia, alpha in enumerate(ALPHAS):
-        wi, wo = _pairs(N_PAIRS // 2, 300 + ia, alpha)
+        wi, wo = lobe_pairs(N_PAIRS // 2, 300 + ia, alpha)
         bsdf = mi.load_dict(
             {
                 "type": "roughplastic",
@@ -175,7 +132,7 @@ def test_roughplastic_specular_only(dist):
                 "diffuse_reflectance": _rgb([0.0, 0.0, 0.0]),
             }
         )
-        ref = mitsuba_eval(bsdf, wi, wo)
+        ref = mitsuba_f(bsdf, wi, wo)
         ours = np.asarray(
             ev(model.params_from({"alpha": alpha, "eta": 1.5, "ks": 1.0}), jnp.asarray(wi), jnp.asarray(wo))
         )
@@ -224,21 +181,21 @@ def test_principled_where_it_coincides(roughness):
        4 cos θi cos θo — it omits the 1/(4 cos θi cos θo) of the microfacet BRDF (Burley's reference shader
        folds it into smithG_GGX); ours follows Burley.
     """
-    wi, wo = _pairs(N_PAIRS // 2, 500 + int(10 * roughness), roughness**2)
+    wi, wo = lobe_pairs(N_PAIRS // 2, 500 + int(10 * roughness), roughness**2)
     base = [0.8, 0.45, 0.1]
-    ref = mitsuba_eval(_principled(base_color=base, metallic=1.0, roughness=roughness), wi, wo)
+    ref = mitsuba_f(_principled(base_color=base, metallic=1.0, roughness=roughness), wi, wo)
     m = REGISTRY["disney"]
     ours = np.asarray(m.eval(m.params_from({"base_color": base, "metallic": 1.0, "roughness": roughness}), wi, wo))
     _compare(ours, ref, 1e-4)
 
     for sub, sheen in ((0.0, 0.0), (0.6, 0.8)):
         kw = dict(base_color=base, metallic=0.0, specular=0.0, spec_tint=0.0, roughness=roughness)
-        ref = mitsuba_eval(_principled(**kw, flatness=sub, sheen=sheen, sheen_tint=0.0), wi, wo)
+        ref = mitsuba_f(_principled(**kw, flatness=sub, sheen=sheen, sheen_tint=0.0), wi, wo)
         p = {"base_color": base, "roughness": roughness, "subsurface": sub, "sheen": sheen, "sheen_tint": 0.0}
         _compare(_disney_terms(p, wi, wo, ("diffuse", "sheen")), ref, 1e-4)
 
     for gloss in (0.0, 0.6, 1.0):
-        ref = mitsuba_eval(
+        ref = mitsuba_f(
             _principled(base_color=[0, 0, 0], metallic=0.0, specular=0.0, clearcoat=1.0, clearcoat_gloss=gloss), wi, wo
         )
         ours = _disney_terms(
@@ -261,10 +218,10 @@ def test_anisotropic_roughconductor(dist):
                     "beckmann": (na.d_beckmann_aniso, na.lambda_beckmann_aniso)}[dist]
     eta, k = ETA_K[0]
     for ia, (au, av) in enumerate(((0.05, 0.3), (0.4, 0.1))):
-        wi, wo = _pairs(N_PAIRS, 400 + ia, min(au, av))
+        wi, wo = lobe_pairs(N_PAIRS, 400 + ia, min(au, av))
         bsdf = mi.load_dict({"type": "roughconductor", "distribution": dist, "alpha_u": au, "alpha_v": av,
                              "eta": _rgb(eta), "k": _rgb(k)})
-        ref = mitsuba_eval(bsdf, wi, wo)
+        ref = mitsuba_f(bsdf, wi, wo)
         h = (wi + wo) / np.linalg.norm(wi + wo, axis=-1, keepdims=True)
         g1 = lambda w, au=au, av=av: 1 / (1 + np.asarray(lam_fn(jnp.asarray(w), au, av)))  # noqa: E731
         f = np.stack([np.asarray(fresnel.conductor(jnp.asarray(np.sum(h * wi, -1)), e, kk))
