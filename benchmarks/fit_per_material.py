@@ -1,43 +1,77 @@
-"""Per-fit seconds of the fitter alone, for A/B comparisons of two checkouts on one machine state.
+"""Per-fit seconds of the fitter alone, for A/B comparisons of two checkouts, or of two settings, on one machine
+state.
 
-Samples each material of the embedded synthetic bank once, compiles each model's fit, then times
-`brdffit.fit.fit_sampled` per material and prints the sum and the median. Runs against whichever brdffit is on
-the path, old commits included (`enable_x64` is called only where it exists), so that
+Samples each material once (the embedded synthetic bank, or NBRDF materials of the shared data with `--nbrdf`),
+compiles each model's fit on the first, then times `brdffit.fit.fit_sampled` per material with the default
+`FitConfig()` and prints each fit's seconds, LM steps and Ngan error, and per model the sum and the median.
+Runs against whichever brdffit is on the path, old commits included (`enable_x64` is called only where it
+exists), so that
 
     PYTHONPATH=/path/to/old/checkout python benchmarks/fit_per_material.py
     PYTHONPATH=. python benchmarks/fit_per_material.py
 
-run back to back compare the code, not the machine (benchmarks/RESULTS.md, "The README main job").
+run back to back compare the code, not the machine (benchmarks/RESULTS.md, "The README main job"). With
+`--full-set-dtol off` the full-set runs stop by the ftol/xtol rule alone (`brdffit.fit.engine.FULL_SET_DTOL`
+unset, docs/fitting.md "Termination"); alternate the two settings (off, on, off, on), one process each, so that
+the machine's drift falls on both:
+
+    python benchmarks/fit_per_material.py he --nbrdf alum-bronze,blue-acrylic --full-set-dtol off --json off.json
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import statistics
 import time
+from pathlib import Path
 
 import brdffit
+
+
+def _materials(nbrdf: str | None):
+    from brdffit.data.sources import load_materials
+
+    if nbrdf is None:
+        return load_materials(["synthetic:all"])
+    from brdffit.data import SHARED_DATA_MISSING, shared_data_dir
+
+    shared = shared_data_dir()
+    if shared is None:
+        raise SystemExit(SHARED_DATA_MISSING)
+    return load_materials([str(shared / "merl_nbrdf" / f"{name}.h5") for name in nbrdf.split(",")])
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("models", nargs="*", default=["ward", "ggx", "cook-torrance", "ggx2"])
+    ap.add_argument("--nbrdf", metavar="NAME,NAME,...", help="NBRDF materials of the shared data folder instead of "
+                    "the synthetic bank")
+    ap.add_argument("--full-set-dtol", choices=("on", "off"), default="on",
+                    help="off: the full-set runs without the decrement stop (engine.FULL_SET_DTOL = None)")
+    ap.add_argument("--json", metavar="OUT", help="write every fit's seconds, steps and Ngan error to OUT as it goes")
     args = ap.parse_args(argv)
     if hasattr(brdffit, "enable_x64"):
         brdffit.enable_x64()
-    from brdffit.data.sources import load_materials
-    from brdffit.fit import fit_sampled, sample_materials
+    from brdffit.fit import engine, fit_sampled, sample_materials
 
-    mats = load_materials(["synthetic:all"])
+    if args.full_set_dtol == "off":
+        engine.FULL_SET_DTOL = None  # read when the fitter is traced: before the first fit
+    mats = _materials(args.nbrdf)
     data = [sample_materials([m]) for m in mats]
-    print(f"brdffit from {brdffit.__file__}; {len(mats)} materials")
+    print(f"brdffit from {brdffit.__file__}; {len(mats)} materials; full-set decrement stop {args.full_set_dtol}")
+    out = {}
     for model in args.models:
         fit_sampled([mats[0]], *data[0], model)  # compile
         ts = []
         for m, (dc, df) in zip(mats, data, strict=True):
             t0 = time.perf_counter()
-            fit_sampled([m], dc, df, model)
+            (r,) = fit_sampled([m], dc, df, model)
             ts.append(time.perf_counter() - t0)
+            print(f"  {model} {m.name}: {ts[-1]:.2f} s, {r.iterations} steps, error {r.error!r}", flush=True)
+            out[f"{model}/{m.name}"] = dict(t=ts[-1], err=r.error, it=int(r.iterations))
+            if args.json:
+                Path(args.json).write_text(json.dumps(out, indent=1))
         print(f"{model:<16} sum {sum(ts):6.2f} s   median {statistics.median(ts):.3f} s per fit", flush=True)
 
 
