@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from brdffit.data import shared_data_path
+from brdffit.data import SHARED_DATA_MISSING, shared_data_path
 
 SHARED_DATA = shared_data_path()
 NBRDF_DIR = SHARED_DATA / "merl_nbrdf"
@@ -19,6 +19,5 @@ PUBLISHED_DIR = SHARED_DATA / "published_fits"
 def need_shared(path: Path) -> Path:
     """`path` (a file or folder under the shared data), or skip the test, saying where it was looked for."""
     if not path.exists():
-        pytest.skip(f"shared data not found at {path} (../shared/data beside the repository root, or "
-                    "BRDFFIT_SHARED_DATA)")
+        pytest.skip(f"{SHARED_DATA_MISSING}: {path} not found")
     return path
