@@ -203,17 +203,19 @@ REF = {
 def test_formula_matches_independent_transcription(name):
     model = get_model(name)
     wi, wo = random_pairs(2000, seed=3)
+    ev = jax.jit(model.eval)  # one program for every param set below (run eagerly, each op compiles apiece)
     for i, shape in enumerate(FORMULA_PARAMS[name]):
         base = {"kd": [0.0, 0.0, 0.0], "ks": [1.0, 1.0, 1.0]} if name != NEW[-1] else {}
         p = model.params_from(dict(base, **shape))
-        ours = np.asarray(jax.jit(model.eval)(p, jnp.asarray(wi), jnp.asarray(wo)))
+        ours = np.asarray(ev(p, jnp.asarray(wi), jnp.asarray(wo)))
         ref = REF[name]({k: np.asarray(v) for k, v in p.items()}, wi, wo)
         assert np.all(np.isfinite(ref)) and np.all(ref >= 0) and np.mean(ref > 1e-6) > 0.1, (name, i)
         np.testing.assert_allclose(ours, ref, rtol=1e-10, atol=1e-300, err_msg=f"{name} #{i}")
         # with kd: + kd/π
         if name != NEW[-1]:
             pk = dict(p, kd=jnp.asarray([0.1, 0.2, 0.3]))
-            np.testing.assert_allclose(model.eval(pk, wi, wo), ours + np.array([0.1, 0.2, 0.3]) / np.pi, rtol=1e-12)
+            with_kd = ev(pk, jnp.asarray(wi), jnp.asarray(wo))
+            np.testing.assert_allclose(with_kd, ours + np.array([0.1, 0.2, 0.3]) / np.pi, rtol=1e-12)
 
 
 def test_fresnel_forms():
