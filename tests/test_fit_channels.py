@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -25,11 +26,12 @@ def test_channel_model_is_the_lobe_on_one_channel():
     assert not one.rgb_lobe and not one.fit_space().separable
     truth = draw_identifiable(sgd, np.random.default_rng(3))
     wi, wo = (jnp.asarray(a) for a in random_pairs(500, seed=5))
-    full = np.asarray(sgd.eval(sgd.params_from(truth), wi, wo))
+    full = np.asarray(jax.jit(sgd.eval)(sgd.params_from(truth), wi, wo))  # jitted: eagerly every op compiles apiece
+    ev = jax.jit(one.eval)
     for c in range(3):
         p = {k: (v[c] if isinstance(v, list) else v) for k, v in truth.items()}
         p = one.params_from({**p, "kd": [truth["kd"][c]] * 3, "ks": [truth["ks"][c]] * 3})
-        v = np.asarray(one.eval(p, wi, wo))
+        v = np.asarray(ev(p, wi, wo))
         np.testing.assert_allclose(v, np.repeat(full[:, c : c + 1], 3, axis=1), rtol=1e-13, atol=1e-300)
 
 
@@ -39,8 +41,9 @@ def test_channel_errors_add_up_to_the_model_error():
     mset = measurement_set((3, 8, 16))
     sgd = get_model("sgd")
     rng = np.random.default_rng(4)
-    data = jnp.asarray(sgd.eval(sgd.params_from(draw_identifiable(sgd, rng)), mset.wi, mset.wo))
-    model = jnp.asarray(sgd.eval(sgd.params_from(draw_identifiable(sgd, rng)), mset.wi, mset.wo))
+    ev = jax.jit(sgd.eval)
+    data = jnp.asarray(ev(sgd.params_from(draw_identifiable(sgd, rng)), mset.wi, mset.wo))
+    model = jnp.asarray(ev(sgd.params_from(draw_identifiable(sgd, rng)), mset.wi, mset.wo))
     per = [float(metrics.ngan_error(m, d, mset)) ** 2
            for m, d in zip(channels.split_channels(model), channels.split_channels(data), strict=True)]
     assert float(metrics.ngan_error(model, data, mset)) ** 2 == pytest.approx(sum(per) / 3, rel=1e-12)
