@@ -313,9 +313,10 @@ def test_published_fits_score_plausibly_on_an_nbrdf(published_dir, nbrdf_dir):
             model = get_model(name)
             a = model.lobe_albedos[0].name
             errs = []
+            ev = jax.jit(model.eval)  # one program for the three scales (eagerly, each op compiles apiece)
             for s in (1.0, np.pi, 1 / np.pi):
                 p = model.params_from(dict(params, **{a: [s * x for x in params[a]]}))
-                errs.append(float(score(model.eval(p, mset.wi, mset.wo), data, mset)))
+                errs.append(float(score(ev(p, mset.wi, mset.wo), data, mset)))
             assert np.isfinite(errs[0]) and errs[0] < 0.4 * black, (name, metric, errs, black)
             assert errs[0] < min(errs[1:]), (name, metric, errs)
             seen += 1

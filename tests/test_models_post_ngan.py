@@ -449,10 +449,11 @@ def test_bagher_published_params_mean_bbm_form(published_dir):
     model = get_model("sgd")
     wi, wo = random_pairs(2000, seed=4, grazing=False)
     checked = 0
+    ev = jax.jit(model.eval)  # one program for every entry (eagerly, each op compiles apiece)
     for f in fits[::10]:
         _, params = to_registry(f)
         p = model.params_from(params)
-        ours = np.asarray(model.eval(p, jnp.asarray(wi), jnp.asarray(wo)))
+        ours = np.asarray(ev(p, jnp.asarray(wi), jnp.asarray(wo)))
         raw = {k: np.asarray(v) for k, v in params.items()}
         bbm = ref_sgd_lobe(raw, wi, wo, k_norm=np.asarray(f.fields["K"]), clamp=False) * np.asarray(f.fields["albedo"])
         bbm = bbm + np.asarray(f.diffuse) / np.pi
@@ -469,7 +470,7 @@ def test_bagher_published_params_on_an_nbrdf(nbrdf_dir, published_dir):
     mat = nbrdf_material(nbrdf_dir / "gold-metallic-paint.h5")
     mset = measurement_set((2, 4, 8))
     data = np.asarray(mat.sample(mset))
-    pred = model.eval(model.params_from(params), mset.wi, mset.wo)
+    pred = jax.jit(model.eval)(model.params_from(params), mset.wi, mset.wo)
     err = float(metrics.ngan_error(pred, jnp.asarray(data), mset))
     zero = float(metrics.ngan_error(jnp.zeros_like(pred), jnp.asarray(data), mset))
     assert np.isfinite(err) and 0 < err < 0.5 * zero, (err, zero)
