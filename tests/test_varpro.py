@@ -120,10 +120,15 @@ def test_named_params_reproduce_the_cost():
     data = _data()
     tg = target(SET, data)
     u = _u(proj)
-    params = named_params(proj, u, tg)
-    err = metrics.ngan_error(model.eval(params, SET.wi, SET.wo), jnp.asarray(data), SET)
+
+    @jax.jit  # one program (eagerly, each op compiles apiece)
+    def error_and_cost(u):
+        err = metrics.ngan_error(model.eval(named_params(proj, u, tg), SET.wi, SET.wo), jnp.asarray(data), SET)
+        return err, proj.cost(u, tg)
+
+    err, cost = error_and_cost(u)
     rms = metrics.ngan_error(jnp.zeros_like(jnp.asarray(data)), jnp.asarray(data), SET)
-    np.testing.assert_allclose(float((err / rms) ** 2), float(proj.cost(u, tg)), rtol=1e-9)
+    np.testing.assert_allclose(float((err / rms) ** 2), float(cost), rtol=1e-9)
 
 
 @pytest.mark.parametrize("model_name", FITTED)
