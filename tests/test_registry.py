@@ -96,8 +96,9 @@ def check_reciprocity_positivity_horizon(model):
     flip = np.array([1.0, 1.0, -1.0])
     for a, b in ((wi * flip, wo), (wi, wo * flip), (wi * flip, wo * flip)):
         assert np.all(np.asarray(ev(p, jnp.asarray(a), jnp.asarray(b))) == 0.0), model.name
-    hz = np.stack([np.cos(np.arange(4.0)), np.sin(np.arange(4.0)), np.zeros(4)], -1)  # in the horizon plane
-    assert np.all(np.asarray(ev(p, jnp.asarray(hz), jnp.asarray(wo[:4]))) == 0.0), model.name
+    # in the horizon plane (300 pairs, the shape of the calls above: the same compiled program)
+    hz = np.stack([np.cos(np.arange(300.0)), np.sin(np.arange(300.0)), np.zeros(300)], -1)
+    assert np.all(np.asarray(ev(p, jnp.asarray(hz), jnp.asarray(wo))) == 0.0), model.name
 
 
 def check_finite_at_bounds(model):
@@ -113,8 +114,8 @@ def check_finite_at_bounds(model):
         for u in (0.0, 1.0):
             settings.append(dict(defaults, **{q.name: box_params(model, u)[q.name]}))
     stacked = {k: jnp.stack([s[k] for s in settings]) for k in defaults}
-    f = jax.jit(jax.vmap(lambda p: model.eval(p, wi, wo)))(stacked)
-    jac = jax.jit(jax.vmap(jax.jacfwd(lambda p: model.eval(p, wi, wo))))(stacked)
+    fn = lambda p: model.eval(p, wi, wo)  # noqa: E731
+    f, jac = jax.jit(jax.vmap(lambda p: (fn(p), jax.jacfwd(fn)(p))))(stacked)  # one program for both
     assert np.all(np.isfinite(f)) and np.all(np.asarray(f) >= 0), model.name
     for name, d in jac.items():
         bad = ~np.isfinite(np.asarray(d))
