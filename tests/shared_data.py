@@ -19,5 +19,5 @@ PUBLISHED_DIR = SHARED_DATA / "published_fits"
 def need_shared(path: Path) -> Path:
     """`path` (a file or folder under the shared data), or skip the test, saying where it was looked for."""
     if not path.exists():
-        pytest.skip(f"{SHARED_DATA_MISSING}: {path} not found")
+        pytest.skip(f"{path} not found: {SHARED_DATA_MISSING}")
     return path
