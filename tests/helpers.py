@@ -32,13 +32,10 @@ def random_pairs(n, seed=0, grazing=True):
     return wi, wo
 
 
-
 def uniform_hemisphere(rng, m, cos_min=0.02):
     """m directions uniform in (cos θ, φ) with cos θ in [cos_min, 1)."""
     c = rng.uniform(cos_min, 1.0, m)
-    ph = rng.uniform(0, 2 * np.pi, m)
-    s = np.sqrt(1 - c**2)
-    return np.stack([s * np.cos(ph), s * np.sin(ph), c], -1)
+    return dirs(c, rng.uniform(0, 2 * np.pi, m))
 
 
 def float32_rounded(v):
@@ -82,6 +79,7 @@ def mitsuba_f(bsdf, wi, wo):
         v = bsdf.eval(ctx, si, mi.Vector3f(*b))
         out[j] = [v[0], v[1], v[2]]
     return out / wo[:, 2:3]
+
 
 def registered(kind=None) -> list[str]:
     """Registry names (in registration order), optionally only the `LinearModel`s (fittable)."""

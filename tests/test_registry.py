@@ -20,7 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from helpers import albedos, box_params, draw_identifiable, fittable, random_pairs, registered
+from helpers import albedos, box_params, dirs, draw_identifiable, fittable, random_pairs, registered
 
 import brdffit.models.microfacet as mf
 from brdffit import metrics
@@ -97,7 +97,7 @@ def check_reciprocity_positivity_horizon(model):
     for a, b in ((wi * flip, wo), (wi, wo * flip), (wi * flip, wo * flip)):
         assert np.all(np.asarray(ev(p, jnp.asarray(a), jnp.asarray(b))) == 0.0), model.name
     # in the horizon plane (300 pairs, the shape of the calls above: the same compiled program)
-    hz = np.stack([np.cos(np.arange(300.0)), np.sin(np.arange(300.0)), np.zeros(300)], -1)
+    hz = dirs(np.zeros(300), np.arange(300.0))
     assert np.all(np.asarray(ev(p, jnp.asarray(hz), jnp.asarray(wo))) == 0.0), model.name
 
 
