@@ -121,10 +121,12 @@ def test_bad_map_files_are_one_line_errors(tmp_path):
         envs.Environment(-np.ones((4, 8, 3), np.float32))
 
 
-def test_sphere_under_a_map_agrees_with_mitsuba():
-    """A rough-conductor sphere under the test map and a point light, brdffit converged vs Mitsuba 3 `direct`
-    (MIS of BSDF and emitter samples) at 1024 spp: the means over the sphere agree to 1%, and the difference
-    image has no structure (its low-pass residual is within the noise)."""
+@pytest.mark.parametrize("bsdf", ["roughconductor", "diffuse"])
+def test_sphere_under_a_map_agrees_with_mitsuba(bsdf):
+    """A sphere under the test map and a point light, brdffit converged vs Mitsuba 3 `direct` (MIS of BSDF and
+    emitter samples) at 1024 spp: a rough conductor, and a Lambertian one, whose environment light brdffit takes
+    from the irradiance control variate (`Renderer.env_cv`) — the means over the sphere agree to 1%, and the
+    difference image has no structure (its low-pass residual is within the noise)."""
     mi = pytest.importorskip("mitsuba", reason="mitsuba 3 is not importable: Mitsuba render comparison skipped")
     mi.set_variant("scalar_rgb")
     from brdffit.models.microfacet import make_microfacet
@@ -134,14 +136,22 @@ def test_sphere_under_a_map_agrees_with_mitsuba():
     from brdffit.render.scene import PointLight, Scene, Sphere, from_model
     from brdffit.render.trace import Renderer
 
-    size, eta, k, alpha = 48, (0.2, 0.45, 1.5), (3.6, 2.4, 1.9), 0.25
+    size, eta, k, alpha, kd = 48, (0.2, 0.45, 1.5), (3.6, 2.4, 1.9), 0.25, (0.7, 0.5, 0.3)
     env = envs.from_function(_bumpy, 64)
-    model = make_microfacet("ggx", "smith-separable", "conductor", name="env-test-ggx-conductor")
-    surface = from_model(model, {"alpha": alpha, "eta": list(eta), "k": list(k), "ks": [1.0, 1.0, 1.0]})
+    if bsdf == "roughconductor":
+        model = make_microfacet("ggx", "smith-separable", "conductor", name="env-test-ggx-conductor")
+        surface = from_model(model, {"alpha": alpha, "eta": list(eta), "k": list(k), "ks": [1.0, 1.0, 1.0]})
+        theirs_bsdf = {"type": "roughconductor", "distribution": "ggx", "alpha": alpha, "sample_visible": True,
+                       "eta": {"type": "rgb", "value": list(eta)}, "k": {"type": "rgb", "value": list(k)}}
+    else:
+        surface = from_model("lambert", {"kd": list(kd)})
+        theirs_bsdf = {"type": "diffuse", "reflectance": {"type": "rgb", "value": list(kd)}}
     light = PointLight((-3.0, 4.0, 5.0), (60.0, 60.0, 60.0))
     scene = Scene([Sphere((0.0, 0.0, 0.0), 1.0, surface)], [light], env, show_environment=False)
     mask = sphere_mask(size)
-    ours, info = render_converged(Renderer(scene, sphere_camera(), size, size), 0.003, mask=mask)
+    renderer = Renderer(scene, sphere_camera(), size, size)
+    assert renderer.env_cv
+    ours, info = render_converged(renderer, 0.003, mask=mask)
     ms = mi.load_dict({
         "type": "scene",
         "integrator": {"type": "direct"},
@@ -151,9 +161,7 @@ def test_sphere_under_a_map_agrees_with_mitsuba():
             "film": {"type": "hdrfilm", "width": size, "height": size, "rfilter": {"type": "box"},
                      "pixel_format": "rgb"},
         },
-        "sphere": {"type": "sphere", "bsdf": {
-            "type": "roughconductor", "distribution": "ggx", "alpha": alpha, "sample_visible": True,
-            "eta": {"type": "rgb", "value": list(eta)}, "k": {"type": "rgb", "value": list(k)}}},
+        "sphere": {"type": "sphere", "bsdf": theirs_bsdf},
         "light": {"type": "point", "position": list(light.position),
                   "intensity": {"type": "rgb", "value": list(light.intensity)}},
         "env": {"type": "envmap", "bitmap": mi.Bitmap(np.array(env.image))},
@@ -169,3 +177,106 @@ def test_sphere_under_a_map_agrees_with_mitsuba():
         inner.reshape(size // 4, 4, size // 4, 4).sum((1, 3)), 1)
     level = b.mean()
     assert np.abs(blocks).max() < 0.06 * level, np.abs(blocks).max() / level
+
+
+# ------------------------------------------------------------------ irradiance and the control variate
+
+
+def _vertex_sum(img, normals):
+    """E(n) by the plain sum over the map's vertices (what `irradiance_grid` computes by FFT)."""
+    H, W = img.shape[:2]
+    d = envs.directions(H).reshape(-1, 3)
+    lw = (np.asarray(img, np.float64) * envs._vertex_weights(H, W)[:, None, None]).reshape(-1, 3)
+    return np.maximum(normals @ d.T, 0.0) @ lw
+
+
+def test_irradiance_of_constant_and_linear_maps():
+    """E(n) = ∫ L max(0, n·ω) dω: π L for a constant map (exactly, and to 3e-5 by the vertex quadrature of a
+    256-row map); π + (2π/3) n_y for L = 1 + ω_y (to 5e-4 on a 64-row map, through the table's lookup)."""
+    n = _sphere_dirs(500, 4)
+    const = envs.constant(0.7)
+    np.testing.assert_allclose(np.asarray(const.irradiance(V.of(jnp.asarray(n))).array()), 0.7 * np.pi, rtol=1e-6)
+    grid = envs.irradiance_grid(np.ones((256, 512, 3)), 9)
+    np.testing.assert_allclose(grid, np.pi, rtol=3e-5)
+    lin = envs.from_function(lambda d: (1.0 + d[..., 1:2]) * np.ones(3), 64)
+    got = np.asarray(lin.irradiance(V.of(jnp.asarray(n))).array())
+    want = np.pi + 2.0 * np.pi / 3.0 * n[:, 1].astype(np.float64)
+    np.testing.assert_allclose(got, np.stack([want] * 3, -1), rtol=5e-4)
+
+
+def test_irradiance_grid_is_the_vertex_sum_and_its_lookup_is_close():
+    """The FFT correlation of `irradiance_grid` equals the plain vertex sum at the grid's normals (to 1e-12), and
+    the bilinear lookup of the table is within 1e-3 of the vertex sum at random normals (the built-in studio,
+    whose soft boxes make E(n) the least smooth of the maps here)."""
+    env = envs.from_function(_bumpy, 32)
+    rows = 7
+    grid = envs.irradiance_grid(env.image, rows)
+    t = np.arange(rows) * np.pi / (rows - 1)
+    p = 2.0 * np.pi * (np.arange(env.width) + 0.5) / env.width
+    nrm = np.stack(np.broadcast_arrays(np.sin(p) * np.sin(t)[:, None], np.cos(t)[:, None],
+                                       -np.cos(p) * np.sin(t)[:, None]), -1)
+    np.testing.assert_allclose(grid, _vertex_sum(env.image, nrm.reshape(-1, 3)).reshape(grid.shape), rtol=1e-12)
+    studio = envs.studio()
+    n = _sphere_dirs(300, 5)
+    got = np.asarray(studio.irradiance(V.of(jnp.asarray(n))).array())
+    np.testing.assert_allclose(got, _vertex_sum(studio.image, n.astype(np.float64)), rtol=1e-3)
+
+
+def test_irradiance_turns_with_the_map():
+    """A map turned by 70° about +y gives at R n the irradiance the unturned map gives at n."""
+    a, b = envs.Environment(_bumpy(envs.directions(32)), 0.0), envs.Environment(_bumpy(envs.directions(32)), 70.0)
+    n = _sphere_dirs(200, 6)
+    c, s = np.cos(np.radians(70.0)), np.sin(np.radians(70.0))
+    rn = np.stack([c * n[:, 0] + s * n[:, 2], n[:, 1], -s * n[:, 0] + c * n[:, 2]], -1).astype(np.float32)
+    np.testing.assert_allclose(np.asarray(b.irradiance(V.of(jnp.asarray(rn))).array()),
+                               np.asarray(a.irradiance(V.of(jnp.asarray(n))).array()), rtol=2e-5, atol=1e-6)
+
+
+def _sphere_render(surface, cv: bool, spp: int, size: int = 32):
+    from brdffit.render.compare import sphere_mask
+    from brdffit.render.presets import sphere_camera
+    from brdffit.render.progressive import render_converged
+    from brdffit.render.scene import PointLight, Scene, Sphere
+    from brdffit.render.trace import Renderer, Settings
+
+    scene = Scene([Sphere((0.0, 0.0, 0.0), 1.0, surface)], [PointLight((-3.0, 4.0, 5.0), (60.0, 60.0, 60.0))],
+                  envs.from_function(_bumpy, 64), show_environment=False)
+    r = Renderer(scene, sphere_camera(), size, size, Settings(env_control_variate=cv))
+    assert r.env_cv == cv
+    mask = sphere_mask(size)
+    img, info = render_converged(r, 0.0, min_spp=spp, max_spp=spp, mask=mask)  # exactly spp samples
+    return img[mask].astype(np.float64), info
+
+
+def test_control_variate_is_unbiased_and_takes_out_the_diffuse_noise():
+    """The irradiance control variate (`brdffit.render.control_variate`): the same sphere with and without it has
+    the same mean (within 3 of their estimated standard errors) — a Lambertian sphere and a glossy GGX one with a
+    diffuse term — and at equal samples the Lambertian sphere's estimated noise is ≥ 5× lower with it, the glossy one's
+    not higher."""
+    from brdffit.render.scene import from_model
+
+    lam = from_model("lambert", {"kd": [0.7, 0.5, 0.3]})
+    ggx = from_model("ggx", {"kd": [0.3, 0.1, 0.05], "ks": [0.4, 0.4, 0.4], "alpha": 0.15, "f0": 0.04})
+    for surface, gain in ((lam, 5.0), (ggx, 1.0)):
+        (a, ia), (b, ib) = _sphere_render(surface, False, 256), _sphere_render(surface, True, 256)
+        se = np.hypot(ia["noise"] * a.mean(), ib["noise"] * b.mean())
+        assert abs(a.mean() - b.mean()) < 3.0 * se, (a.mean(), b.mean(), se)
+        assert ib["noise"] * gain <= ia["noise"] * 1.05, (ia, ib)
+
+
+def test_control_variate_only_where_it_is_exact():
+    """Only a lone sphere has an unoccluded hemisphere at every hit seen from outside: the glass-metal scene, a
+    sphere over a plane and `env_control_variate=False` render without it."""
+    from brdffit.render.presets import glass_metal_scene, sphere_camera, sphere_scene
+    from brdffit.render.scene import Plane, Scene, Sphere, from_model
+    from brdffit.render.trace import Renderer, Settings
+
+    lam = from_model("lambert", {"kd": [0.5, 0.5, 0.5]})
+    cam = sphere_camera()
+    assert Renderer(sphere_scene(lam, "studio"), cam, 8).env_cv
+    assert not Renderer(sphere_scene(lam, "point"), cam, 8).env_cv  # no environment
+    assert not Renderer(sphere_scene(lam, "studio"), cam, 8, settings=Settings(env_control_variate=False)).env_cv
+    assert not Renderer(glass_metal_scene("studio"), cam, 8).env_cv
+    env = envs.studio()
+    two = Scene([Sphere((0.0, 0.0, 0.0), 1.0, lam), Plane((0.0, -1.0, 0.0), (0.0, 1.0, 0.0), lam)], [], env)
+    assert not Renderer(two, cam, 8).env_cv

@@ -116,9 +116,10 @@ class Environment:
         v = fastmath.atan2(jnp.sqrt(m.x * m.x + m.z * m.z), m.y) * F32(1.0 / np.pi)  # θ = arccos(m.y) for unit m
         return u, v
 
-    def _cell(self, u, v):
-        """Cell (row i, column j) and bilinear weights of (u, v)."""
-        H, W = self.height, self.width
+    def _cell(self, u, v, H=None, W=None):
+        """Cell (row i, column j) and bilinear weights of (u, v) in a lat-long grid of H rows and W columns
+        (default: the map's)."""
+        H, W = (self.height, self.width) if H is None else (H, W)
         x = u * W - 0.5
         x = x - jnp.floor(x / W) * W  # periodic, in [0, W)
         y = v * (H - 1)
@@ -174,7 +175,7 @@ class Environment:
         (conditional), and the remainders of both inside the chosen intervals place the direction uniformly in
         solid angle inside the cell. The map (u0, u1) → ω is monotone in each coordinate, so a stratified
         pair of sample numbers gives stratified directions."""
-        _, _, rows, cond = tables or self._tables
+        rows, cond = (tables or self._tables)[2:4]
         H, W = self.height, self.width
         i = _count_le(rows, 0, H - 1, u0)
         r0 = jnp.where(i > 0, rows[jnp.maximum(i - 1, 0)], 0.0)
@@ -192,11 +193,84 @@ class Environment:
         sin_phi, cos_phi = fastmath.sincos_turns(u)  # φ = 2πu
         return self._to_world(V(sin_phi * sz, cz, -cos_phi * sz))
 
+    # ---- irradiance (the tracer's control variate, docs/rendering.md "Environment lighting of a lone sphere")
+
+    @functools.cached_property
+    def irradiance_table(self) -> np.ndarray:
+        """E(n) = ∫ L(ω) max(0, n·ω) dω for normals n on a lat-long grid of `IRRADIANCE_ROWS` rows and the map's
+        columns (its layout and frame), as a padded (rows·(W + 1), 3) float32 array (`irradiance`). Computed once
+        per map, in float64 (`irradiance_grid`)."""
+        e = irradiance_grid(self.image, IRRADIANCE_ROWS)
+        padded = np.concatenate([e, e[:, :1]], axis=1)
+        return np.asarray(padded.reshape(-1, 3), np.float32)
+
+    def irradiance(self, n: V, table=None) -> V:
+        """The irradiance E(n) (RGB) that the map gives a surface with world normal n when nothing occludes its
+        hemisphere: bilinear in `irradiance_table` (`table`: that table traced as an input of a compiled pass);
+        π L exactly for a constant map."""
+        if self.is_constant:
+            c = np.pi * self.image[0, 0].astype(np.float64)
+            z = jnp.zeros_like(n.x)
+            return V(F32(c[0]) + z, F32(c[1]) + z, F32(c[2]) + z)
+        table = jnp.asarray(self.irradiance_table) if table is None else table
+        h, W = IRRADIANCE_ROWS, self.width
+        img = table.reshape(h, W + 1, 3)
+        i, j, fx, fy = self._cell(*self._uv(n), h, W)
+        rgb = jnp.zeros(i.shape + (3,), F32)
+        for di in (0, 1):
+            for dj in (0, 1):
+                wk = (fx if dj else 1.0 - fx) * (fy if di else 1.0 - fy)
+                rgb = rgb + wk[..., None] * img.at[i + di, j + dj].get(mode="promise_in_bounds")
+        return V.of(rgb)
+
     def light_pdf(self, w: V, tables=None):
         """Solid-angle density of `sample_light` at the world direction w."""
         dens = (tables or self._tables)[1]
         i, j, _, _ = self._cell(*self._uv(w))
         return dens.at[i * self.width + j].get(mode="promise_in_bounds")
+
+
+#: Rows of `Environment.irradiance_table` (its columns are the map's). E(n) is the map filtered by a clamped
+#: cosine, so smooth: bilinear on this grid is close to it (tests/test_render_environment.py).
+IRRADIANCE_ROWS = 256
+
+
+def _vertex_weights(H: int, W: int) -> np.ndarray:
+    """Solid-angle weights (H,) of a lat-long map's vertex rows for ∫ · dω: ∫ hat_i(θ) sin θ dθ × 2π/W, hat_i
+    the bilinear lookup's tent around θ_i = iπ/(H − 1) (Gauss–Legendre on each side, exact to rounding)."""
+    t = np.arange(H) * np.pi / (H - 1)
+    h = np.pi / (H - 1)
+    x, wq = np.polynomial.legendre.leggauss(16)
+    s = 0.5 * (x + 1.0)  # [0, 1]
+    w = np.zeros(H)
+    for i in range(H):
+        if i > 0:  # rising side on [θ_{i−1}, θ_i]
+            w[i] += np.sum(0.5 * wq * s * np.sin(t[i - 1] + s * h)) * h
+        if i < H - 1:  # falling side on [θ_i, θ_{i+1}]
+            w[i] += np.sum(0.5 * wq * (1.0 - s) * np.sin(t[i] + s * h)) * h
+    return w * (2.0 * np.pi / W)
+
+
+def irradiance_grid(image: np.ndarray, rows: int) -> np.ndarray:
+    """E(n) = ∫ L(ω) max(0, n·ω) dω (RGB, float64) of a lat-long map (H, W, 3), in its own frame, for the normals
+    of a lat-long grid of `rows` rows and the map's W columns (θ_r = rπ/(rows − 1), φ_k = 2π(k + ½)/W), as
+    (rows, W, 3): the sum over the map's vertices of L · max(0, n·ω) · (the vertex's solid-angle weight,
+    `_vertex_weights`) — the integral of the map's vertex values against the clamped cosine, with an error
+    O(h²) in the vertex spacing h (a constant map gives π L to 3e-5 at 256 rows). The clamped cosine between a
+    vertex in row i and a normal in row r depends on their azimuths only through φ_j − φ_k, so each normal
+    row is a circular correlation along the columns: one FFT per map row and per (normal row, map row) kernel."""
+    img = np.asarray(image, np.float64)
+    H, W = img.shape[:2]
+    t = np.arange(H) * np.pi / (H - 1)
+    spec = np.fft.rfft(img * _vertex_weights(H, W)[:, None, None], axis=1)  # (H, W//2 + 1, 3)
+    dphi = 2.0 * np.pi * np.arange(W) / W
+    out = np.empty((rows, W, 3))
+    for r, tn in enumerate(np.arange(rows) * np.pi / (rows - 1)):
+        kernel = np.maximum(np.cos(tn) * np.cos(t)[:, None] + np.sin(tn) * np.sin(t)[:, None] * np.cos(dphi), 0.0)
+        # E[k] = Σ_i Σ_j Lw[i, j] K_i[j − k]: a correlation, conj of the (real, even) kernel's spectrum
+        acc = np.einsum("ifc,if->fc", spec, np.conj(np.fft.rfft(kernel, axis=1)))
+        out[r] = np.fft.irfft(acc, n=W, axis=0)
+    return out
 
 
 def _build_tables(img: np.ndarray) -> tuple:
@@ -286,8 +360,10 @@ def sky(height: int = 256, sun_direction: tuple = SUN_DIRECTION) -> Environment:
     return Environment(procedural.sky(height, tuple(sun_direction)), name="sky")
 
 
-def as_jax_tables(env: Environment | None):
-    """The traced inputs of an environment for a compiled pass ((), for none or a constant map)."""
+def as_jax_tables(env: Environment | None, irradiance: bool = False):
+    """The traced inputs of an environment for a compiled pass ((), for none or a constant map); with
+    `irradiance`, its `irradiance_table` last."""
     if env is None or not env.samples_light:
         return ()
-    return jax.tree_util.tree_map(jnp.asarray, env.tables())
+    extra = (env.irradiance_table,) if irradiance else ()
+    return jax.tree_util.tree_map(jnp.asarray, env.tables() + extra)

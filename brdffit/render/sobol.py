@@ -172,3 +172,22 @@ def sample_1d(k, index, dim, block_log2=32):
     aligned block of 2^m samples has one point in each interval [j/2^m, (j+1)/2^m)."""
     s_shuffle, s_x, _ = _seeds(k, dim, _SALT_1D)
     return to_float(reverse_bits(laine_karras(shuffle(index, s_shuffle, block_log2), s_x)))
+
+
+#: dimension pairs of the tracer's samples: the pixel jitter, then per shading step of the ray tree DIMS_PER_STEP
+#: pairs (cosine, GGX lobe, map light sample) and 1-D dimensions (glass branch; `brdffit.render.trace`)
+JITTER_PAIR = 0
+DIMS_PER_STEP = 4
+
+
+def step_numbers(rnd):
+    """The 6 sample numbers of an environment estimate at one shading step rnd = (pixel key, sample, step):
+    cosine (u0, u1), GGX lobe (u2, u3) and map light sample (u4, u5) — each pair from its own padded,
+    Owen-scrambled Sobol' dimensions, so that every technique's samples of a pixel are stratified over its
+    samples (Burley 2020)."""
+    pk, s, step = rnd
+    base = DIMS_PER_STEP * step.astype(jnp.uint32)
+    u0, u1 = sample_2d(pk, s, base + 1)
+    u2, u3 = sample_2d(pk, s, base + 2)
+    u4, u5 = sample_2d(pk, s, base + 3)
+    return [u0, u1, u2, u3, u4, u5]

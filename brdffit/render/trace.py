@@ -33,7 +33,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from brdffit.render import dielectric, sobol, tiles, vec
+from brdffit.render import control_variate, dielectric, sobol, tiles, vec
 from brdffit.render import sampling as smp
 from brdffit.render.camera import coords_of
 from brdffit.render.environment import as_jax_tables
@@ -52,7 +52,8 @@ class Settings:
     classic tree) or one chosen at random; mis: "power" or "balance"; jitter: sub-pixel jitter (None:
     when spp > 1); seed: random-number seed; spp_per_pass: samples per compiled pass; ray_offset: start
     secondary rays at the Wächter–Binder offset point (False only to demonstrate acne in tests); tile: pixels
-    per tile of the compiled pass."""
+    per tile of the compiled pass; env_control_variate: the environment estimate of a lone sphere with the
+    irradiance control variate (`brdffit.render.control_variate`; only where it is exact)."""
 
     depth: int = 4
     split: bool = True
@@ -62,6 +63,7 @@ class Settings:
     spp_per_pass: int = 8
     ray_offset: bool = True
     tile: int = 4096
+    env_control_variate: bool = True
 
 
 class Renderer:
@@ -90,10 +92,11 @@ class Renderer:
         env = scene.environment
         self._env = None if env is None or env.is_black else env
         self._env_light = self._env is not None and self._env.samples_light
+        self.env_cv = control_variate.applies(scene, self.settings.env_control_variate)
         # the runtime inputs of the compiled pass: per surface (params, sampling α: `Surface.sampling_input`),
         # delta surfaces ((), 1); and the environment map's tables (`Environment.tables`)
         surf_dyn = tuple((() if m.is_delta else m.params, m.sampling_input(self._tangent_frame)) for m in surfaces)
-        self.dyn = (surf_dyn, as_jax_tables(env))
+        self.dyn = (surf_dyn, as_jax_tables(env, irradiance=self.env_cv))
         self.structure = (
             tuple(m.structure() for m in surfaces), freeze(scene.geometry), freeze(tuple(scene.lights)),
             scene.environment, scene.background, scene.show_environment, camera, self.width, self.height,
@@ -124,7 +127,8 @@ class Renderer:
 
     def _direct(self, hit, wo: V, nf: V, rnd, dyn):
         """Direct light at a BRDF surface: lights with shadow rays + the MIS environment estimate (surface i's
-        params and sampling α are dyn[0][i], the environment's tables dyn[1]: inputs of the compiled pass)."""
+        params and sampling α are dyn[0][i], the environment's tables dyn[1]: inputs of the compiled pass). With
+        `env_cv` the estimate samples only f − c/π and adds (c/π) E(n) (`brdffit.render.control_variate`)."""
         scene = self.scene
         sdyn, edyn = dyn
         p = hit.p
@@ -137,8 +141,10 @@ class Renderer:
         for w, sw, rgb, lp in self._lights_at(p):
             entries.append((w, vec.to_local(w, fr), sw, rgb, F32(np.inf) if lp is None else vec.length(lp - origin)))
         env = self._env
+        n_lights = len(entries)
+        cv_dirs = control_variate.directions(wo_l, self._tangent_frame) if self.env_cv else []
         if env is not None:
-            u = barrier(_numbers(rnd))
+            u = barrier(sobol.step_numbers(rnd))
             a = self._select(hit.surface, {i: sdyn[i][1] for i in self._brdf_ids}, jnp.ones_like(sdyn[0][1]))
             alpha, alpha_y = (a[0], a[1]) if self._tangent_frame else (a, None)  # anisotropic VNDF: (αx, αy)
             wl = [smp.sample_cosine(u[0], u[1]), smp.sample_ggx_vndf(wo_l, alpha, u[2], u[3], alpha_y)]
@@ -159,19 +165,28 @@ class Renderer:
                 entries.append((wwi, wli, scale, looks[i][0], F32(np.inf)))
         if not entries:
             return vec.ZERO
-        # scalar factors (weight · visibility · cosθi) and BRDF values, materialised once (`vec.barrier`)
-        scalars, fs = [], []
-        for w, wl_j, sw, _, tm in entries:
-            vis = self._transmittance(origin, w, tm)
-            scalars.append(jnp.where(wl_j.z > 0, vis * sw * wl_j.z, 0.0))
+
+        def brdf(wl_j):
             f = vec.ZERO
             for i in self._brdf_ids:
                 m = scene.surfaces[i]
                 fi = m.eval_v(wl_j, wo_l, p if m.texture is not None else None, params=sdyn[i][0])
                 f = fi if len(self._brdf_ids) == 1 else vec.where(hit.surface == i, fi, f)
-            fs.append(f)
-        scalars, fs = barrier((scalars, fs))
+            return f
+
+        # scalar factors (weight · visibility · cosθi) and BRDF values, materialised once (`vec.barrier`)
+        scalars, fs = [], []
+        for w, wl_j, sw, _, tm in entries:
+            vis = self._transmittance(origin, w, tm)
+            scalars.append(jnp.where(wl_j.z > 0, vis * sw * wl_j.z, 0.0))
+            fs.append(brdf(wl_j))
+        cv_fs = [brdf(d) for d in cv_dirs]
+        scalars, fs, cv_fs = barrier((scalars, fs, cv_fs))
         total = vec.ZERO
+        if self.env_cv:
+            f_cv = control_variate.coefficient(cv_fs, vec.dot(nf, hit.n) > 0)  # outside: nothing occludes
+            fs = fs[:n_lights] + [f - f_cv for f in fs[n_lights:]]
+            total = f_cv * env.irradiance(nf, dyn[1][-1] if self._env_light else None)
         for s_j, f, (_, _, _, rgb, _) in zip(scalars, fs, entries, strict=True):
             total = total + f * rgb * s_j
         return total
@@ -223,7 +238,7 @@ class Renderer:
         eta = self._select(hit.surface, {i: F32(m.ior) for i, m in rough.items()}, F32(1.5))
         fr = vec.frame(hit.n)  # the module's frame: +z the geometric outward normal
         wo_l = vec.to_local(wo, fr)
-        u = barrier(_numbers(rnd))
+        u = barrier(sobol.step_numbers(rnd))
         wi_l, weight, pdf_b = dielectric.sample(wo_l, alpha, eta, u[2], u[3], u[0])
         wi = vec.to_world(wi_l, fr)
         child = (self._spawn(hit.p, vec.where(wi_l.z >= 0, hit.n, -hit.n)), wi, V(weight, weight, weight), pdf_b)
@@ -348,7 +363,7 @@ class Renderer:
                     to_, td, tw, tp = rest[0]
                     lr, lt = vec.luminance(rw), vec.luminance(tw)
                     pr = jnp.where(lr + lt > 0, lr / jnp.where(lr + lt > 0, lr + lt, 1.0), 1.0)
-                    take_r = sobol.sample_1d(pk, s, DIMS_PER_STEP * step + 1) < pr
+                    take_r = sobol.sample_1d(pk, s, sobol.DIMS_PER_STEP * step + 1) < pr
                     co = vec.where(take_r, ro, to_)
                     cd = vec.where(take_r, rd, td)
                     cw = vec.where(
@@ -372,7 +387,7 @@ class Renderer:
         # the sequence (the independent estimates of `render_converged`'s error); plain renders use replica 0
         pk = smp.key(self.settings.seed, pix, s >> REPLICA_SHIFT)
         s = s & jnp.uint32((1 << REPLICA_SHIFT) - 1)
-        jit = sobol.sample_2d(pk, s, JITTER_PAIR) if jitter else None
+        jit = sobol.sample_2d(pk, s, sobol.JITTER_PAIR) if jitter else None
         x, y = coords_of(pix, self.width, self.height, jit)
         o, d = self.camera.ray(x, y)
         return pk, s, o, d
@@ -467,23 +482,7 @@ _PASSES: collections.OrderedDict = collections.OrderedDict()
 PASS_CACHE_SIZE = 64
 
 
-#: dimension pairs of the sampler (`brdffit.render.sobol`): the pixel jitter, then per shading step of the ray tree
-#: DIMS_PER_STEP pairs (cosine, GGX lobe, map light sample) and 1-D dimensions (glass branch)
-JITTER_PAIR = 0
 SHADOW_CROSSINGS = 3  # surfaces a shadow ray tests: in and out of one glass sphere, then the next counts as opaque
-DIMS_PER_STEP = 4
-
-
-def _numbers(rnd):
-    """The 6 sample numbers of an environment estimate at one shading step: cosine (u0, u1), GGX lobe (u2, u3)
-    and map light sample (u4, u5) — each pair from its own padded, Owen-scrambled Sobol' dimensions, so that
-    every technique's samples of a pixel are stratified over its samples (Burley 2020)."""
-    pk, s, step = rnd
-    base = DIMS_PER_STEP * step.astype(jnp.uint32)
-    u0, u1 = sobol.sample_2d(pk, s, base + 1)
-    u2, u3 = sobol.sample_2d(pk, s, base + 2)
-    u4, u5 = sobol.sample_2d(pk, s, base + 3)
-    return [u0, u1, u2, u3, u4, u5]
 
 
 def render(
