@@ -125,8 +125,8 @@ def test_bad_map_files_are_one_line_errors(tmp_path):
 def test_sphere_under_a_map_agrees_with_mitsuba(bsdf):
     """A sphere under the test map and a point light, brdffit converged vs Mitsuba 3 `direct` (MIS of BSDF and
     emitter samples) at 1024 spp: a rough conductor, and a Lambertian one, whose environment light brdffit takes
-    from the irradiance control variate (`Renderer.env_cv`) — the means over the sphere agree to 1%, and the
-    difference image has no structure (its low-pass residual is within the noise)."""
+    from the irradiance control variate (`Settings.env_control_variate`) — the means over the sphere agree to
+    1%, and the difference image has no structure (its low-pass residual is within the noise)."""
     mi = pytest.importorskip("mitsuba", reason="mitsuba 3 is not importable: Mitsuba render comparison skipped")
     mi.set_variant("scalar_rgb")
     from brdffit.models.microfacet import make_microfacet
@@ -134,7 +134,7 @@ def test_sphere_under_a_map_agrees_with_mitsuba(bsdf):
     from brdffit.render.presets import sphere_camera
     from brdffit.render.progressive import render_converged
     from brdffit.render.scene import PointLight, Scene, Sphere, from_model
-    from brdffit.render.trace import Renderer
+    from brdffit.render.trace import Renderer, Settings
 
     size, eta, k, alpha, kd = 48, (0.2, 0.45, 1.5), (3.6, 2.4, 1.9), 0.25, (0.7, 0.5, 0.3)
     env = envs.from_function(_bumpy, 64)
@@ -149,8 +149,9 @@ def test_sphere_under_a_map_agrees_with_mitsuba(bsdf):
     light = PointLight((-3.0, 4.0, 5.0), (60.0, 60.0, 60.0))
     scene = Scene([Sphere((0.0, 0.0, 0.0), 1.0, surface)], [light], env, show_environment=False)
     mask = sphere_mask(size)
-    renderer = Renderer(scene, sphere_camera(), size, size)
-    assert renderer.env_cv
+    # the Lambertian sphere through the irradiance control variate (its environment term is then exact)
+    renderer = Renderer(scene, sphere_camera(), size, size, Settings(env_control_variate=bsdf == "diffuse"))
+    assert renderer.env_cv == (bsdf == "diffuse")
     ours, info = render_converged(renderer, 0.003, mask=mask)
     ms = mi.load_dict({
         "type": "scene",
@@ -265,18 +266,18 @@ def test_control_variate_is_unbiased_and_takes_out_the_diffuse_noise():
 
 
 def test_control_variate_only_where_it_is_exact():
-    """Only a lone sphere has an unoccluded hemisphere at every hit seen from outside: the glass-metal scene, a
-    sphere over a plane and `env_control_variate=False` render without it."""
+    """Only a lone sphere has an unoccluded hemisphere at every hit seen from outside: asked for, the glass-metal
+    scene and a sphere over a plane render without it; it is off by default."""
     from brdffit.render.presets import glass_metal_scene, sphere_camera, sphere_scene
     from brdffit.render.scene import Plane, Scene, Sphere, from_model
     from brdffit.render.trace import Renderer, Settings
 
     lam = from_model("lambert", {"kd": [0.5, 0.5, 0.5]})
-    cam = sphere_camera()
-    assert Renderer(sphere_scene(lam, "studio"), cam, 8).env_cv
-    assert not Renderer(sphere_scene(lam, "point"), cam, 8).env_cv  # no environment
-    assert not Renderer(sphere_scene(lam, "studio"), cam, 8, settings=Settings(env_control_variate=False)).env_cv
-    assert not Renderer(glass_metal_scene("studio"), cam, 8).env_cv
+    cam, on = sphere_camera(), Settings(env_control_variate=True)
+    assert Renderer(sphere_scene(lam, "studio"), cam, 8, settings=on).env_cv
+    assert not Renderer(sphere_scene(lam, "studio"), cam, 8).env_cv  # the default
+    assert not Renderer(sphere_scene(lam, "point"), cam, 8, settings=on).env_cv  # no environment
+    assert not Renderer(glass_metal_scene("studio"), cam, 8, settings=on).env_cv
     env = envs.studio()
     two = Scene([Sphere((0.0, 0.0, 0.0), 1.0, lam), Plane((0.0, -1.0, 0.0), (0.0, 1.0, 0.0), lam)], [], env)
-    assert not Renderer(two, cam, 8).env_cv
+    assert not Renderer(two, cam, 8, settings=on).env_cv

@@ -14,6 +14,10 @@ Methods*, §4.2), unbiased for any c that does not depend on the environment sam
 surface): away from both the mirror and the retro-reflection direction, it is the diffuse level of most BRDFs,
 so a Lambertian sphere gets no environment noise at all. The split is exact only where nothing occludes the
 hemisphere about n: a scene of one sphere seen from outside (`applies`; a hit from inside takes c = 0).
+
+Off by default (`Settings.env_control_variate`): it lowers each sphere's own noise, but in the sphere grid's
+comparison rows each material's own c breaks the cancellation that common random numbers give the difference
+images the ΔE2000 maps are made of (measured in docs/rendering.md).
 """
 
 from __future__ import annotations

@@ -53,7 +53,7 @@ class Settings:
     when spp > 1); seed: random-number seed; spp_per_pass: samples per compiled pass; ray_offset: start
     secondary rays at the Wächter–Binder offset point (False only to demonstrate acne in tests); tile: pixels
     per tile of the compiled pass; env_control_variate: the environment estimate of a lone sphere with the
-    irradiance control variate (`brdffit.render.control_variate`; only where it is exact)."""
+    irradiance control variate (`brdffit.render.control_variate`; only where it is exact; off by default)."""
 
     depth: int = 4
     split: bool = True
@@ -63,7 +63,7 @@ class Settings:
     spp_per_pass: int = 8
     ray_offset: bool = True
     tile: int = 4096
-    env_control_variate: bool = True
+    env_control_variate: bool = False
 
 
 class Renderer:
