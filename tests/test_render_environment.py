@@ -187,7 +187,9 @@ def _vertex_sum(img, normals):
     """E(n) by the plain sum over the map's vertices (what `irradiance_grid` computes by FFT)."""
     H, W = img.shape[:2]
     d = envs.directions(H).reshape(-1, 3)
-    lw = (np.asarray(img, np.float64) * envs._vertex_weights(H, W)[:, None, None]).reshape(-1, 3)
+    from brdffit.render import procedural
+
+    lw = (np.asarray(img, np.float64) * procedural.solid_angles(H)[:, :W, None]).reshape(-1, 3)
     return np.maximum(normals @ d.T, 0.0) @ lw
 
 

@@ -147,9 +147,14 @@ class Environment:
         read in a `fori_loop`, so that w's cell is computed once and read by each vertex's gather (XLA fuses an
         index computation into every gather that reads it; a loop's operands are materialised; docs/rendering.md,
         "Speed of the compiled pass")."""
-        img = tables[0].reshape(self.height, self.width + 1, 3)
-        dens = tables[1]
-        i, j, fx, fy = self._cell(*self._uv(w))
+        return self._bilinear(w, tables[0], self.height, tables[1] if with_pdf else None)
+
+    def _bilinear(self, w: V, flat, H: int, dens=None):
+        """Bilinear lookup at w of a padded (H·(W + 1), 3) lat-long table of the map's W columns, and (with `dens`)
+        the map's light-sampling density of w's cell (`_lookup`)."""
+        img = flat.reshape(H, self.width + 1, 3)
+        with_pdf = dens is not None
+        i, j, fx, fy = self._cell(*self._uv(w), H, self.width)
 
         def vertex(k, acc):
             rgb, pdf = acc
@@ -213,15 +218,7 @@ class Environment:
             z = jnp.zeros_like(n.x)
             return V(F32(c[0]) + z, F32(c[1]) + z, F32(c[2]) + z)
         table = jnp.asarray(self.irradiance_table) if table is None else table
-        h, W = IRRADIANCE_ROWS, self.width
-        img = table.reshape(h, W + 1, 3)
-        i, j, fx, fy = self._cell(*self._uv(n), h, W)
-        rgb = jnp.zeros(i.shape + (3,), F32)
-        for di in (0, 1):
-            for dj in (0, 1):
-                wk = (fx if dj else 1.0 - fx) * (fy if di else 1.0 - fy)
-                rgb = rgb + wk[..., None] * img.at[i + di, j + dj].get(mode="promise_in_bounds")
-        return V.of(rgb)
+        return self._bilinear(n, table, IRRADIANCE_ROWS)[0]
 
     def light_pdf(self, w: V, tables=None):
         """Solid-angle density of `sample_light` at the world direction w."""
@@ -235,34 +232,21 @@ class Environment:
 IRRADIANCE_ROWS = 256
 
 
-def _vertex_weights(H: int, W: int) -> np.ndarray:
-    """Solid-angle weights (H,) of a lat-long map's vertex rows for ∫ · dω: ∫ hat_i(θ) sin θ dθ × 2π/W, hat_i
-    the bilinear lookup's tent around θ_i = iπ/(H − 1) (Gauss–Legendre on each side, exact to rounding)."""
-    t = np.arange(H) * np.pi / (H - 1)
-    h = np.pi / (H - 1)
-    x, wq = np.polynomial.legendre.leggauss(16)
-    s = 0.5 * (x + 1.0)  # [0, 1]
-    w = np.zeros(H)
-    for i in range(H):
-        if i > 0:  # rising side on [θ_{i−1}, θ_i]
-            w[i] += np.sum(0.5 * wq * s * np.sin(t[i - 1] + s * h)) * h
-        if i < H - 1:  # falling side on [θ_i, θ_{i+1}]
-            w[i] += np.sum(0.5 * wq * (1.0 - s) * np.sin(t[i] + s * h)) * h
-    return w * (2.0 * np.pi / W)
-
-
 def irradiance_grid(image: np.ndarray, rows: int) -> np.ndarray:
     """E(n) = ∫ L(ω) max(0, n·ω) dω (RGB, float64) of a lat-long map (H, W, 3), in its own frame, for the normals
     of a lat-long grid of `rows` rows and the map's W columns (θ_r = rπ/(rows − 1), φ_k = 2π(k + ½)/W), as
-    (rows, W, 3): the sum over the map's vertices of L · max(0, n·ω) · (the vertex's solid-angle weight,
-    `_vertex_weights`) — the integral of the map's vertex values against the clamped cosine, with an error
-    O(h²) in the vertex spacing h (a constant map gives π L to 3e-5 at 256 rows). The clamped cosine between a
+    (rows, W, 3): the sum over the map's vertices of L · max(0, n·ω) · (the solid angle of the vertex's band,
+    `procedural.solid_angles`) — the map's quadrature against the clamped cosine, with an error O(h²) in the
+    vertex spacing h (a constant map gives π L to 3e-5 at 256 rows). The clamped cosine between a
     vertex in row i and a normal in row r depends on their azimuths only through φ_j − φ_k, so each normal
     row is a circular correlation along the columns: one FFT per map row and per (normal row, map row) kernel."""
     img = np.asarray(image, np.float64)
     H, W = img.shape[:2]
     t = np.arange(H) * np.pi / (H - 1)
-    spec = np.fft.rfft(img * _vertex_weights(H, W)[:, None, None], axis=1)  # (H, W//2 + 1, 3)
+    from brdffit.render import procedural
+
+    band = procedural.solid_angles(H)[:, 0] * (2 * H / W)  # per vertex of a row of W columns
+    spec = np.fft.rfft(img * band[:, None, None], axis=1)  # (H, W//2 + 1, 3)
     dphi = 2.0 * np.pi * np.arange(W) / W
     out = np.empty((rows, W, 3))
     for r, tn in enumerate(np.arange(rows) * np.pi / (rows - 1)):
