@@ -252,19 +252,17 @@ def _sphere_render(surface, cv: bool, spp: int, size: int = 32):
 
 
 def test_control_variate_is_unbiased_and_takes_out_the_diffuse_noise():
-    """The irradiance control variate (`brdffit.render.control_variate`): the same sphere with and without it has
-    the same mean (within 3 of their estimated standard errors) — a Lambertian sphere and a glossy GGX one with a
-    diffuse term — and at equal samples the Lambertian sphere's estimated noise is ≥ 5× lower with it, the glossy one's
-    not higher."""
+    """The irradiance control variate (`brdffit.render.control_variate`) on a diffuse-dominated GGX sphere (its
+    c/π is not f: the lobe is left to the samples): the same mean with and without it (within 3 of their
+    estimated standard errors), and at equal samples ≥ 2× lower estimated noise with it. (The Lambertian case,
+    where it leaves no environment noise, is compared with Mitsuba above.)"""
     from brdffit.render.scene import from_model
 
-    lam = from_model("lambert", {"kd": [0.7, 0.5, 0.3]})
-    ggx = from_model("ggx", {"kd": [0.3, 0.1, 0.05], "ks": [0.4, 0.4, 0.4], "alpha": 0.15, "f0": 0.04})
-    for surface, gain in ((lam, 5.0), (ggx, 1.0)):
-        (a, ia), (b, ib) = _sphere_render(surface, False, 256), _sphere_render(surface, True, 256)
-        se = np.hypot(ia["noise"] * a.mean(), ib["noise"] * b.mean())
-        assert abs(a.mean() - b.mean()) < 3.0 * se, (a.mean(), b.mean(), se)
-        assert ib["noise"] * gain <= ia["noise"] * 1.05, (ia, ib)
+    surface = from_model("ggx", {"kd": [0.6, 0.5, 0.4], "ks": [0.15, 0.15, 0.15], "alpha": 0.3, "f0": 0.04})
+    (a, ia), (b, ib) = _sphere_render(surface, False, 128), _sphere_render(surface, True, 128)
+    se = np.hypot(ia["noise"] * a.mean(), ib["noise"] * b.mean())
+    assert abs(a.mean() - b.mean()) < 3.0 * se, (a.mean(), b.mean(), se)
+    assert 2.0 * ib["noise"] <= ia["noise"], (ia, ib)
 
 
 def test_control_variate_only_where_it_is_exact():
