@@ -133,9 +133,7 @@ class Environment:
         """RGB radiance arriving from the world direction w (a `V`), bilinear in the map; `tables` are the
         traced `tables()` inside a compiled pass (default: this map's, as constants)."""
         if self.is_constant:
-            c = self.image[0, 0]
-            z = jnp.zeros_like(w.x)
-            return V(F32(c[0]) + z, F32(c[1]) + z, F32(c[2]) + z)
+            return _rgb_like(self.image[0, 0], w)
         return self._lookup(w, tables or self._tables, False)[0]
 
     def radiance_and_pdf(self, w: V, tables=None):
@@ -214,9 +212,7 @@ class Environment:
         hemisphere: bilinear in `irradiance_table` (`table`: that table traced as an input of a compiled pass);
         π L exactly for a constant map."""
         if self.is_constant:
-            c = np.pi * self.image[0, 0].astype(np.float64)
-            z = jnp.zeros_like(n.x)
-            return V(F32(c[0]) + z, F32(c[1]) + z, F32(c[2]) + z)
+            return _rgb_like(np.pi * self.image[0, 0].astype(np.float64), n)
         table = jnp.asarray(self.irradiance_table) if table is None else table
         return self._bilinear(n, table, IRRADIANCE_ROWS)[0]
 
@@ -225,6 +221,12 @@ class Environment:
         dens = (tables or self._tables)[1]
         i, j, _, _ = self._cell(*self._uv(w))
         return dens.at[i * self.width + j].get(mode="promise_in_bounds")
+
+
+def _rgb_like(c, w: V) -> V:
+    """The constant RGB c (float32) as a `V` of w's shape (a constant map's lookups)."""
+    z = jnp.zeros_like(w.x)
+    return V(F32(c[0]) + z, F32(c[1]) + z, F32(c[2]) + z)
 
 
 #: Rows of `Environment.irradiance_table` (its columns are the map's). E(n) is the map filtered by a clamped
