@@ -58,8 +58,9 @@ def recovery_config(model) -> FitConfig:
     """The sets a model's recovery runs on (above), and for the costliest models (work ≥ 30) no polish: their
     coarse LM runs reach the noise-free optimum themselves (error < 1e-6 of the RMS, asserted on the full set),
     and the polish is the same LM on another set, which every cheaper model's recovery runs — compiling it
-    costs these tests 9–29 s each in the full suite (student-t 48 → 39 s, epd 79 → 64, he 49 → 35,
-    student-t-aniso 67 → 38; student-t alone 42 → 27 s). SGD keeps it: without
+    costs these tests 9–29 s each in the full suite (student-t 48 → 39 s, epd 79 → 64,
+    student-t-aniso 67 → 38; student-t alone 42 → 27 s). He (work 20 since its measured `eval_cost` of 5) is
+    recovered on the sparse sets with its polish, the path the report fits it by. SGD keeps it: without
     it one of its draws ends at an error of 5.7e-5, not converged after 347 coarse steps in the valley of its
     fitted G1's params; the polish is what finishes them."""
     work = step_work(model)

@@ -460,6 +460,14 @@ SPACE = FitSpace(
     identifiable=(("sigma", 0.03, 0.12), ("tau", 8.0, 40.0), ("eta", 1.2, 3.0)),
 )
 
+#: He's lobe costs about 5 closed-form lobes per bin (`Model.eval_cost`): measured on the standard set (909,696 bins,
+#: the series regime, 2-core AMD EPYC, 2026-12-25) one pass of the fitter's moments took 0.336 s for the value
+#: (GGX 0.067 s, 5.1x) and 0.562 s with its 3 tangents (GGX with 2: 0.116 s, 4.9x), the prepared lobe
+#: (`lobe_prepared`) with its hand-written partials. Its `brdffit.fit.space.step_work` is then 20, below
+#: `brdffit.report.build.EXPENSIVE_WORK`, so the report polishes He on the standard set like every closed-form
+#: model, with no subset of its own (issue 18); the 20 this was before dated from the lobe before `prepare`.
+EVAL_COST = 5.0
+
 if "he" in REGISTRY:  # re-import (e.g. importlib.reload): keep the first registration
     MODEL = REGISTRY["he"]
 else:
@@ -467,6 +475,6 @@ else:
         linear_model(
             "he", SHAPE_PARAMS, lobe, SUMMARY, reciprocal=True, energy_conserving=False, rgb_lobe=True, space=SPACE,
             fitted=True,
-            eval_cost=20.0,
+            eval_cost=EVAL_COST,
         )
     )

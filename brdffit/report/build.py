@@ -101,9 +101,9 @@ def report_config():
 
 
 #: A model whose LM step costs this many times a closed-form one-coordinate lobe's (`brdffit.fit.space.step_work`:
-#: He's series, the tabulated Λ of EPD and Student-t, SGD's 24 per-channel coordinates) is polished on every
-#: other θd and φd bin (227k of the 910k bins) in the report; its error, like every fit's made on a subset, is
-#: then recomputed on the standard set (`scoring.evaluate`).
+#: the numerical Λ of EPD and Student-t, SGD's 24 per-channel coordinates; not He, whose step is 20) is polished
+#: on every other θd and φd bin (227k of the 910k bins) in the report; its error, like every fit's made on a
+#: subset, is then recomputed on the standard set (`scoring.evaluate`).
 EXPENSIVE_WORK = 30.0
 
 
