@@ -16,6 +16,9 @@ unset, docs/fitting.md "Termination"); alternate the two settings (off, on, off,
 the machine's drift falls on both:
 
     python benchmarks/fit_per_material.py he --nbrdf alum-bronze,blue-acrylic --full-set-dtol off --json off.json
+
+`--strides 1x2x2,1x4x8` fits with those full and coarse strides instead (the report's subset polish of the costly
+models, `brdffit.report.build.model_configs`).
 """
 
 from __future__ import annotations
@@ -50,23 +53,31 @@ def main(argv=None) -> None:
     ap.add_argument("--full-set-dtol", choices=("on", "off"), default="on",
                     help="off: the full-set runs without the decrement stop (engine.FULL_SET_DTOL = None)")
     ap.add_argument("--json", metavar="OUT", help="write every fit's seconds, steps and Ngan error to OUT as it goes")
+    ap.add_argument("--strides", metavar="FULL,COARSE", help="the config's full and coarse strides instead of the "
+                    "default (1, 1, 1) and (1, 3, 6), e.g. 1x2x2,1x4x8 (the report's subset polish of the costly "
+                    "models); the error printed is then on the full stride's set")
     args = ap.parse_args(argv)
     if hasattr(brdffit, "enable_x64"):
         brdffit.enable_x64()
-    from brdffit.fit import engine, fit_sampled, sample_materials
+    from brdffit.fit import FitConfig, engine, fit_sampled, sample_materials
 
     if args.full_set_dtol == "off":
         engine.FULL_SET_DTOL = None  # read when the fitter is traced: before the first fit
+    cfg = FitConfig()
+    if args.strides:
+        full, coarse = (tuple(int(x) for x in part.split("x")) for part in args.strides.split(","))
+        cfg = FitConfig(full_stride=full, coarse_stride=coarse)
     mats = _materials(args.nbrdf)
-    data = [sample_materials([m]) for m in mats]
-    print(f"brdffit from {brdffit.__file__}; {len(mats)} materials; full-set decrement stop {args.full_set_dtol}")
+    data = [sample_materials([m], cfg) for m in mats]
+    print(f"brdffit from {brdffit.__file__}; {len(mats)} materials; full-set decrement stop {args.full_set_dtol}; "
+          f"strides full {cfg.full_stride}, coarse {cfg.coarse_stride}")
     out = {}
     for model in args.models:
-        fit_sampled([mats[0]], *data[0], model)  # compile
+        fit_sampled([mats[0]], *data[0], model, cfg)  # compile
         ts = []
         for m, (dc, df) in zip(mats, data, strict=True):
             t0 = time.perf_counter()
-            (r,) = fit_sampled([m], dc, df, model)
+            (r,) = fit_sampled([m], dc, df, model, cfg)
             ts.append(time.perf_counter() - t0)
             print(f"  {model} {m.name}: {ts[-1]:.2f} s, {r.iterations} steps, error {r.error!r}", flush=True)
             out[f"{model}/{m.name}"] = dict(t=ts[-1], err=r.error, it=int(r.iterations))
