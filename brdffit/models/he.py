@@ -461,8 +461,8 @@ SPACE = FitSpace(
 )
 
 #: He's lobe costs about 5 closed-form lobes per bin (`Model.eval_cost`): measured on the standard set (909,696 bins,
-#: the series regime, 2-core AMD EPYC, 2026-12-25) one pass of the fitter's moments took 0.336 s for the value
-#: (GGX 0.067 s, 5.1x) and 0.562 s with its 3 tangents (GGX with 2: 0.116 s, 4.9x), the prepared lobe
+#: the series regime, 2-core AMD EPYC, 2026-12-25; `benchmarks/step_cost.py`, benchmarks/RESULTS.md) one pass of
+#: the fitter's moments took 5.1-6.0x GGX's for the value and 4.9x GGX's with 2 for its 3 tangents, the prepared lobe
 #: (`lobe_prepared`) with its hand-written partials. Its `brdffit.fit.space.step_work` is then 20, below
 #: `brdffit.report.build.EXPENSIVE_WORK`, so the report polishes He on the standard set like every closed-form
 #: model, with no subset of its own (issue 18); the 20 this was before dated from the lobe before `prepare`.
