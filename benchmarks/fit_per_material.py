@@ -18,7 +18,8 @@ the machine's drift falls on both:
     python benchmarks/fit_per_material.py he --nbrdf alum-bronze,blue-acrylic --full-set-dtol off --json off.json
 
 `--strides 1x2x2,1x4x8` fits with those full and coarse strides instead (the report's subset polish of the costly
-models, `brdffit.report.build.model_configs`).
+models, `brdffit.report.build.model_configs`); `--metric low-e2` times Löw E2 fits (each the Ngan fit, then the E2
+stage from it) instead of Ngan fits.
 """
 
 from __future__ import annotations
@@ -56,6 +57,8 @@ def main(argv=None) -> None:
     ap.add_argument("--strides", metavar="FULL,COARSE", help="the config's full and coarse strides instead of the "
                     "default (1, 1, 1) and (1, 3, 6), e.g. 1x2x2,1x4x8 (the report's subset polish of the costly "
                     "models); the error printed is then on the full stride's set")
+    ap.add_argument("--metric", default="ngan", choices=("ngan", "low-e2"),
+                    help="the fit's objective: low-e2 fits the Ngan optimum, then Löw's E2 from it (docs/fitting.md)")
     args = ap.parse_args(argv)
     if hasattr(brdffit, "enable_x64"):
         brdffit.enable_x64()
@@ -67,10 +70,12 @@ def main(argv=None) -> None:
     if args.strides:
         full, coarse = (tuple(int(x) for x in part.split("x")) for part in args.strides.split(","))
         cfg = FitConfig(full_stride=full, coarse_stride=coarse)
+    if args.metric != "ngan":
+        cfg = FitConfig(full_stride=cfg.full_stride, coarse_stride=cfg.coarse_stride, metric=args.metric)
     mats = _materials(args.nbrdf)
     data = [sample_materials([m], cfg) for m in mats]
     print(f"brdffit from {brdffit.__file__}; {len(mats)} materials; full-set decrement stop {args.full_set_dtol}; "
-          f"strides full {cfg.full_stride}, coarse {cfg.coarse_stride}")
+          f"strides full {cfg.full_stride}, coarse {cfg.coarse_stride}; metric {cfg.metric}")
     out = {}
     for model in args.models:
         fit_sampled([mats[0]], *data[0], model, cfg)  # compile

@@ -70,8 +70,7 @@ def profile_model(name: str, data, config):
     def coarse_stage(dc, starts):
         tg = target(mc, dc)
         with coarse_tables(engine.COARSE_TABLE_DIVISOR):
-            us, cs, steps, _, ss = jax.lax.map(
-                lambda u0: engine._solve(proj, u0, tg, config, config.coarse_ftol), starts)
+            us, cs, steps, _, ss = jax.lax.map(lambda u0: engine._coarse_run(proj, u0, tg, config), starts)
         best = jnp.argmin(jnp.where(jnp.isfinite(cs), cs, jnp.inf))
         return us[best], ss[best], jnp.sum(steps)
 

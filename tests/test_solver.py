@@ -33,7 +33,8 @@ def _box_state(jtj, grad, free=None, s_term=None):
     free = jnp.ones((p,)) if free is None else jnp.asarray(free, float)
     s_term = jnp.zeros((p, p)) if s_term is None else s_term
     mask = free[:, None] * free[None, :]
-    return _BoxState(jnp.zeros((p,)), jtj * mask, grad * free, free, s_term, grad, jnp.asarray(True))
+    return _BoxState(jnp.zeros((p,)), jtj * mask, grad * free, free, s_term, grad, jnp.asarray(True),
+                     jnp.asarray(1.0))
 
 
 def test_the_decrement_is_what_the_model_can_still_gain():
@@ -88,3 +89,42 @@ def test_the_decrement_stop_ends_a_run_within_dtol_of_its_optimum():
         n_dtol, c_dtol = _noisy_fit(1e-9, noise)
         assert n_dtol < n_plain
         assert abs(c_dtol - c_clean) <= (1e-9 + 2 * noise) * c_clean
+
+
+def test_a_runs_costs_are_those_of_its_start_and_its_result():
+    """`run_costs` (the costs `not_above_start` compares, read from the solver's own evaluations instead of two
+    more passes over the bins) are ‖r‖² at the start point and at the returned point: exactly for a plain
+    residual, and to rounding for the fitter's compressed residual against the projection's own cost
+    (brdffit.fit.varpro), in a run that moves and in one stopped after its first step (it returns its start)."""
+    import optimistix as optx
+
+    from brdffit.fit import engine
+    from brdffit.fit.solver import run_costs, solver
+    from brdffit.fit.varpro import target
+    from brdffit.measure import measurement_set
+    from brdffit.models import get_model
+
+    t = jnp.linspace(0.0, 1.0, 200)
+    data = 0.7 * jnp.exp(-1.3 * t) + 0.2 * jnp.cos(9.0 * t)
+
+    def residual(u, _):
+        return u[0] * jnp.exp(-3.0 * u[1] * t) + u[2] - data
+
+    u0 = jnp.asarray([0.3, 0.3, 0.3])
+    sol = optx.least_squares(residual, solver(1e-10, 1e-5), u0, max_steps=200, throw=False)
+    cost0, cost = run_costs(sol)
+    assert int(sol.stats["num_steps"]) > 3
+    assert float(cost0) == float(jnp.sum(residual(u0, None) ** 2))
+    assert float(cost) == float(jnp.sum(residual(sol.value, None) ** 2)) < float(cost0)
+
+    model = get_model("ggx")
+    mset = measurement_set((1, 6, 12))
+    truth = model.params_from({"kd": [0.1, 0.2, 0.3], "ks": [0.5, 0.4, 0.3], "alpha": 0.2})
+    tg = target(mset, model.eval(truth, mset.wi, mset.wo) * (1.0 + 0.1 * jnp.cos(40.0 * mset.wi[:, :1])))
+    proj = engine.projection(model)
+    for start, steps in ((jnp.asarray([0.3, 0.6]), 200), (jnp.asarray([0.3, 0.6]), 1)):
+        sol = optx.least_squares(proj.compressed_residual(), solver(1e-10, 1e-5), start, args=tg, max_steps=steps,
+                                 throw=False)
+        cost0, cost = run_costs(sol)
+        np.testing.assert_allclose(float(cost0), float(proj.cost(start, tg)), rtol=1e-12)
+        np.testing.assert_allclose(float(cost), float(proj.cost(sol.value, tg)), rtol=1e-12)

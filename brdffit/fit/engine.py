@@ -39,7 +39,7 @@ from brdffit.fit import channels
 from brdffit.fit import space as fs
 from brdffit.fit.direct import DirectProblem
 from brdffit.fit.log_residual import LogProblem, every_kth_log_bin, log_target, refine_e2
-from brdffit.fit.solver import not_above_start, solver
+from brdffit.fit.solver import not_above_start, run_costs, solver
 from brdffit.fit.varpro import Projection, Target, every_kth_bin, target
 from brdffit.measure import MeasurementSet, measurement_set
 from brdffit.measure_aniso import anisotropic_set
@@ -165,7 +165,7 @@ def start_grid(space, config: FitConfig) -> np.ndarray:
 
 def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_init=None, dtol=None):
     """LM from u0 on the compressed residual (brdffit.fit.varpro); returns (u, cost ||r||², steps, converged,
-    S) with S the final secant term of the solver's descent."""
+    S) with S the final secant term of the solver's descent and the cost the solver's own (`run_costs`)."""
     sol = optx.least_squares(
         proj.compressed_residual(),
         solver(config.ftol if ftol is None else ftol, config.xtol, s_init=s_init, dtol=dtol),
@@ -175,8 +175,17 @@ def _solve(proj: Projection, u0, tg: Target, config: FitConfig, ftol=None, s_ini
         throw=False,
     )
     ok = sol.result == optx.RESULTS.successful
-    u, cost, worse = not_above_start(sol.value, proj.cost(sol.value, tg), u0, proj.cost(u0, tg))
+    cost0, cost = run_costs(sol)
+    u, cost, worse = not_above_start(sol.value, cost, u0, cost0)
     return u, cost, sol.stats["num_steps"], ok & ~worse, sol.state.descent_state.s_term
+
+
+def _coarse_run(proj, u0, tg: Target, config: FitConfig):
+    """A coarse-set LM run (`_solve` at `coarse_ftol`), its end ranked by `proj.cost` there: the starts' runs often
+    end at one minimum, where the solver's ‖r̃‖² and the projection's cost differ in the last digits, so the ranking
+    takes one formula for all (one pass over the coarse bins per run)."""
+    u, _, n, ok, s = _solve(proj, u0, tg, config, config.coarse_ftol)
+    return u, proj.cost(u, tg), n, ok, s
 
 
 #: The full-set runs (the polish, the E2 refinements) also stop where the quadratic model predicts at most this
@@ -201,8 +210,8 @@ def _restart_at_upper(proj, space, u, n, conv, tg: Target, config: FitConfig):
     u_reset = jnp.asarray([fs.start_coordinate(space, p) for p, _ in coords if p.name in reset], u.dtype)
 
     def again(_):
-        u2, cost2, n2, conv2, _ = _solve(proj, u.at[idx].set(u_reset), tg, config, dtol=FULL_SET_DTOL)
-        take = cost2 < proj.cost(u, tg)
+        u2, _, n2, conv2, _ = _solve(proj, u.at[idx].set(u_reset), tg, config, dtol=FULL_SET_DTOL)
+        take = proj.cost(u2, tg) < proj.cost(u, tg)  # both by one formula, so a tie is decided alike
         return jnp.where(take, u2, u), n + n2, jnp.where(take, conv2, conv)
 
     return jax.lax.cond(jnp.any(u[at] >= 1.0 - fs.AT_BOUND_TOL), again, lambda _: (u, n, conv), None)
@@ -283,8 +292,7 @@ def _one_fitter(model: Model, config: FitConfig, e2_channels: int = 3):
             starts = g[fs.start_order(costs, fs.grid_dims(space))[: min(n_starts, g.shape[0])]]
             # lax.map, not vmap: a batched while_loop runs every start for the longest one's steps
             with coarse_tables(COARSE_TABLE_DIVISOR):  # the coarse LM runs only seed the polish
-                us, cs, steps, ok, ss = jax.lax.map(
-                    lambda u0: _solve(proj, u0, tg_c, config, config.coarse_ftol), starts)
+                us, cs, steps, ok, ss = jax.lax.map(lambda u0: _coarse_run(proj, u0, tg_c, config), starts)
             cs = jnp.where(jnp.isfinite(cs), cs, jnp.inf)
             best = jnp.argmin(cs)
             u, n, conv = us[best], steps[best], ok[best]

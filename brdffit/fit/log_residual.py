@@ -40,7 +40,7 @@ import optimistix as optx
 
 from brdffit import metrics
 from brdffit.fit.direct import DirectProblem
-from brdffit.fit.solver import not_above_start, solver
+from brdffit.fit.solver import not_above_start, run_costs, solver
 from brdffit.fit.varpro import Projection, compressed_residual, outer_sum
 from brdffit.measure import MeasurementSet
 
@@ -182,6 +182,6 @@ def refine_e2(lp: LogProblem, z0, tg: LogTarget, ftol, xtol, max_steps, dtol=Non
     lower, upper = lp.bounds()
     lm = solver(ftol, xtol, lower, upper, dtol=dtol)
     sol = optx.least_squares(lp.compressed_residual(), lm, z0, args=tg, max_steps=max_steps, throw=False)
-    cost = lambda z: jnp.sum(lp.residual(z, tg) ** 2)  # noqa: E731
-    z, _, worse = not_above_start(sol.value, cost(sol.value), z0, cost(z0))
+    cost0, cost = run_costs(sol)
+    z, _, worse = not_above_start(sol.value, cost, z0, cost0)
     return z, sol.stats["num_steps"], (sol.result == optx.RESULTS.successful) & ~worse

@@ -29,6 +29,7 @@ class _BoxState(eqx.Module):
     s_term: jax.Array  # (p, p) secant estimate of S = Σ r_i ∇²r_i (full, not masked)
     grad_full: jax.Array  # (p,) Jᵀr at y, unmasked (for the next secant pair)
     started: jax.Array  # bool: y, grad_full hold a previous accepted point
+    cost0: jax.Array  # ‖r‖² at the run's start point (its first evaluation; `run_costs`)
 
 
 class BoxDescent(optx.AbstractDescent):
@@ -62,7 +63,8 @@ class BoxDescent(optx.AbstractDescent):
         p = y.shape[0]
         zeros, square = jnp.zeros((p,), y.dtype), jnp.zeros((p, p), y.dtype)
         s0 = square if self.s_init is None else jnp.asarray(self.s_init, y.dtype)
-        return _BoxState(y, square, zeros, jnp.ones((p,), y.dtype), s0, zeros, jnp.asarray(False))
+        return _BoxState(y, square, zeros, jnp.ones((p,), y.dtype), s0, zeros, jnp.asarray(False),
+                         jnp.asarray(jnp.nan, y.dtype))
 
     def query(self, y, f_info, state):
         jac = f_info.jac.as_matrix()  # (p + 1, p): the compressed residual's [R; 0] (brdffit.fit.varpro)
@@ -78,7 +80,8 @@ class BoxDescent(optx.AbstractDescent):
         active = ((y <= self.lower) & (grad > 0.0)) | ((y >= self.upper) & (grad < 0.0))
         free = jnp.where(active, 0.0, 1.0).astype(y.dtype)
         mask = free[:, None] * free[None, :]
-        return _BoxState(y, jtj * mask, grad * free, free, s_term, grad, jnp.asarray(True))
+        cost0 = jnp.where(state.started, state.cost0, jnp.sum(f_info.residual**2))  # the first query is at y0
+        return _BoxState(y, jtj * mask, grad * free, free, s_term, grad, jnp.asarray(True), cost0)
 
     def _matrix(self, lam, state):
         """The step's matrix at damping λ: JᵀJ + S + λ·diag where that is positive definite on the free
@@ -173,6 +176,14 @@ def solver(ftol: float, xtol: float, lower=0.0, upper=1.0, s_init=None, dtol=Non
         descent=BoxDescent(lower, upper, s_init),
         search=_TrustRegion(high_cutoff=HIGH_CUTOFF, initial=INITIAL_STEP),
     )
+
+
+def run_costs(sol) -> tuple[jax.Array, jax.Array]:
+    """(‖r‖² at the start point, ‖r‖² at the returned point) of a finished `DampedGaussNewton` run, from the
+    solver's own evaluations there (the compressed residual's ‖r̃‖² = ‖r‖², brdffit.fit.varpro): no pass over
+    the bins of its own. The start's is the first step's evaluation (always accepted), recorded by
+    `BoxDescent.query`; the returned point's is the last accepted one's."""
+    return sol.state.descent_state.cost0, jnp.sum(sol.state.f_info.residual**2)
 
 
 def not_above_start(z, cost, z0, cost0):
