@@ -28,6 +28,7 @@ import argparse
 import json
 import statistics
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import brdffit
@@ -70,8 +71,7 @@ def main(argv=None) -> None:
     if args.strides:
         full, coarse = (tuple(int(x) for x in part.split("x")) for part in args.strides.split(","))
         cfg = FitConfig(full_stride=full, coarse_stride=coarse)
-    if args.metric != "ngan":
-        cfg = FitConfig(full_stride=cfg.full_stride, coarse_stride=cfg.coarse_stride, metric=args.metric)
+    cfg = replace(cfg, metric=args.metric)
     mats = _materials(args.nbrdf)
     data = [sample_materials([m], cfg) for m in mats]
     print(f"brdffit from {brdffit.__file__}; {len(mats)} materials; full-set decrement stop {args.full_set_dtol}; "

@@ -2,7 +2,8 @@
 (docs/fitting.md, "Solver"), assembled from optimistix parts.
 
 `optimistix` is pinned to 0.1.x (pyproject.toml): `DampedGaussNewton.step` reads the solver state's
-`f_info`, `num_accepted_steps` and `first_step`, which are internals of that minor version.
+`f_info`, `num_accepted_steps` and `first_step`, and `run_costs` its final `f_info` and `descent_state`, which are
+internals of that minor version.
 """
 
 from __future__ import annotations
