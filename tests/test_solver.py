@@ -58,13 +58,13 @@ def test_the_decrement_is_what_the_model_can_still_gain():
     assert float(BoxDescent().decrement(_box_state(jtj, jnp.asarray([0.1, 0.2, 0.0])))) == 0.1**2 + 0.2**2
 
 
-def _noisy_fit(dtol, noise):
-    """LM on a large-residual exponential fit (3 params in the box) whose residual carries a multiplicative
-    rounding-like noise of relative size `noise` (the Jacobian is exact): returns (steps, cost)."""
-    import jax
-    import optimistix as optx
+EXP_START = jnp.asarray([0.3, 0.3, 0.3])
 
-    from brdffit.fit.solver import solver
+
+def _exp_residual(noise=0.0):
+    """The residual of a large-residual exponential fit (3 params in the box), with a multiplicative rounding-like
+    noise of relative size `noise` (the Jacobian is exact)."""
+    import jax
 
     t = jnp.linspace(0.0, 1.0, 200)
     data = 0.7 * jnp.exp(-1.3 * t) + 0.2 * jnp.cos(9.0 * t)  # not in the model: a large residual
@@ -74,8 +74,17 @@ def _noisy_fit(dtol, noise):
         r = model - data
         return r * (1.0 + noise * jax.lax.stop_gradient(jnp.sin(1e7 * jnp.sum(u) + 3.0 * t)))
 
-    sol = optx.least_squares(residual, solver(1e-10, 1e-5, dtol=dtol), jnp.asarray([0.3, 0.3, 0.3]), max_steps=200,
-                             throw=False)
+    return residual
+
+
+def _noisy_fit(dtol, noise):
+    """LM from EXP_START on `_exp_residual(noise)`: returns (steps, cost)."""
+    import optimistix as optx
+
+    from brdffit.fit.solver import solver
+
+    residual = _exp_residual(noise)
+    sol = optx.least_squares(residual, solver(1e-10, 1e-5, dtol=dtol), EXP_START, max_steps=200, throw=False)
     return int(sol.stats["num_steps"]), float(jnp.sum(residual(sol.value, None) ** 2))
 
 
@@ -104,17 +113,11 @@ def test_a_runs_costs_are_those_of_its_start_and_its_result():
     from brdffit.measure import measurement_set
     from brdffit.models import get_model
 
-    t = jnp.linspace(0.0, 1.0, 200)
-    data = 0.7 * jnp.exp(-1.3 * t) + 0.2 * jnp.cos(9.0 * t)
-
-    def residual(u, _):
-        return u[0] * jnp.exp(-3.0 * u[1] * t) + u[2] - data
-
-    u0 = jnp.asarray([0.3, 0.3, 0.3])
-    sol = optx.least_squares(residual, solver(1e-10, 1e-5), u0, max_steps=200, throw=False)
+    residual = _exp_residual()
+    sol = optx.least_squares(residual, solver(1e-10, 1e-5), EXP_START, max_steps=200, throw=False)
     cost0, cost = run_costs(sol)
     assert int(sol.stats["num_steps"]) > 3
-    assert float(cost0) == float(jnp.sum(residual(u0, None) ** 2))
+    assert float(cost0) == float(jnp.sum(residual(EXP_START, None) ** 2))
     assert float(cost) == float(jnp.sum(residual(sol.value, None) ** 2)) < float(cost0)
 
     model = get_model("ggx")
@@ -122,7 +125,8 @@ def test_a_runs_costs_are_those_of_its_start_and_its_result():
     truth = model.params_from({"kd": [0.1, 0.2, 0.3], "ks": [0.5, 0.4, 0.3], "alpha": 0.2})
     tg = target(mset, model.eval(truth, mset.wi, mset.wo) * (1.0 + 0.1 * jnp.cos(40.0 * mset.wi[:, :1])))
     proj = engine.projection(model)
-    for start, steps in ((jnp.asarray([0.3, 0.6]), 200), (jnp.asarray([0.3, 0.6]), 1)):
+    start = jnp.asarray([0.3, 0.6])
+    for steps in (200, 1):
         sol = optx.least_squares(proj.compressed_residual(), solver(1e-10, 1e-5), start, args=tg, max_steps=steps,
                                  throw=False)
         cost0, cost = run_costs(sol)
