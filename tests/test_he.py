@@ -794,6 +794,29 @@ def test_truncation_bound_holds():
         assert np.any(bound[pure] < he.TRUNC) == prunes  # it prunes the narrow lobes (large τ)
 
 
+def test_early_stop_cuts_the_short_wavelengths_within_the_published_bound(monkeypatch):
+    """BBM's early stop tests the smallest channel's term (red), so it cuts green and blue short: against the
+    full 64 terms (ε = 0) blue is cut by up to ~1e-4 of its peak, within HE_MODEL.md §8.5's 2e-4, and red only by
+    rounding (docs/models.md, "The early stop makes He piecewise smooth")."""
+    import brdffit.models.he_series as hs
+    from brdffit.measure import measurement_set
+
+    mset = measurement_set(1)
+    wi, wo = jnp.asarray(mset.wi[::7]), jnp.asarray(mset.wo[::7])
+
+    def lobe(p):  # a fresh jit: the series reads hs.EPS when it is traced
+        return np.asarray(jax.jit(lambda q: he.he_dd(q[0], q[1], q[2], wi, wo))(jnp.asarray(p)))
+
+    points = [(0.6, 0.33, 1.5), (0.7, 28.0, 1.5)]
+    stopped = [lobe(p) for p in points]
+    monkeypatch.setattr(hs, "EPS", 0.0)
+    full = [lobe(p) for p in points]
+    for p, f, g in zip(points, stopped, full, strict=True):
+        cut = np.abs(f - g).max(axis=0) / np.abs(g).max(axis=0)  # per channel, of its peak
+        assert cut[0] < 1e-13 and cut[1] < 1e-7 and cut[2] < 2e-4, (p, cut)
+        assert np.all(f <= g * (1 + 1e-13) + 1e-300), p  # the terms are positive: a cut sum is never above
+    assert cut[2] > 1e-6  # the cut does act (blue, τ = 28)
+
 def test_prepared_geometry_is_a_constant():
     """lobe_prepared differentiates in the shape params only; a tangent on the geometry raises."""
     wi, wo = special_pairs()
