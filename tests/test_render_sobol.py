@@ -2,6 +2,7 @@
 reference, the (0, m, 2)-net property of every pixel's power-of-two prefixes, the in-block shuffle, the
 decorrelation of pixels and dimension pairs (padding), the quadrature gain over random numbers, jit/vmap."""
 
+import itertools
 import math
 
 import jax
@@ -71,6 +72,16 @@ def test_sobol_matches_scipy_in_gray_code_order():
     np.testing.assert_array_equal(_np(sobol.sobol1(g)) / 2.0**32, ref[:, 1])
 
 
+def test_dimensions_2_and_3_match_scipy_in_gray_code_order():
+    """sobol2, sobol3 are Joe & Kuo's dimensions 3 and 4 (scipy's Sobol' columns 2 and 3)."""
+    qmc = pytest.importorskip("scipy.stats.qmc")
+    ref = qmc.Sobol(4, scramble=False).random(1024)
+    n = np.arange(1024, dtype=np.uint32)
+    g = jnp.asarray(n ^ (n >> 1))
+    np.testing.assert_array_equal(_np(sobol.sobol2(g)) / 2.0**32, ref[:, 2])
+    np.testing.assert_array_equal(_np(sobol.sobol3(g)) / 2.0**32, ref[:, 3])
+
+
 # ---------------------------------------------------------------- nets
 
 
@@ -93,6 +104,41 @@ def test_unscrambled_pair_is_a_0_2_sequence():
     for m in range(1, 10):
         for start in range(0, 512, 2**m):
             assert _is_net(u[start : start + 2**m], v[start : start + 2**m], m)
+
+
+def _t_value(points, m):
+    """The smallest t for which the 2^m points (n, s) in [0, 1)^s are a (t, m, s)-net in base 2: 2^t points in
+    every elementary interval of volume 2^(t−m)."""
+    x = np.asarray(points, np.float64)
+    s = x.shape[1]
+    for t in range(m + 1):
+        k = m - t
+        splits = [c for c in itertools.product(range(k + 1), repeat=s) if sum(c) == k]
+        if all(np.unique(np.stack([np.floor(x[:, d] * 2 ** c[d]) for d in range(s)], -1), axis=0,
+                         return_counts=True)[1].max() == 2**t for c in splits):
+            return t
+    return m
+
+
+@pytest.mark.parametrize("block_log2", [8, 32])
+def test_the_4d_sequence_is_stratified_jointly(block_log2):
+    """Every pixel's power-of-two prefixes of `sample_4d`: dimensions (0, 1) a (0, m, 2)-net, (2, 3) a (1, m, 2)-net,
+    all four a (t, m, 4)-net with t ≤ 3 (the unscrambled sequence's own t-values; Owen scrambling and the
+    shuffle keep them). Padded pairs are only nets pair by pair: their 4-D t-value is worse."""
+    idx = jnp.arange(1024, dtype=U32)
+    f4 = jax.jit(sobol.sample_4d, static_argnums=2)
+    for k in KEYS:
+        u = np.stack([_np(a) for a in f4(U32(k), idx, block_log2)], -1)
+        assert np.all((u >= 0) & (u < 1))
+        for m in (4, 6, 8, 10):
+            block = u[: 2**m]
+            assert _t_value(block[:, :2], m) == 0, (k, m)
+            assert _t_value(block[:, 2:], m) <= 1, (k, m)
+            assert _t_value(block, m) <= 3, (k, m)
+        if block_log2 == 32:  # the tracer's jitter: dimensions (2, 3) with the full shuffle
+            np.testing.assert_array_equal(np.stack([_np(a) for a in sobol.jitter(U32(k), idx)], -1), u[:, 2:])
+    padded = np.stack([_np(a) for d in (1, 2) for a in _s2(U32(KEYS[0]), idx, d, 32)], -1)
+    assert _t_value(padded[:256], 8) > 3
 
 
 @pytest.mark.parametrize("block_log2", [0, 1, 3, 5, 8, 12, 32])

@@ -19,6 +19,11 @@ Sources
   nested uniform scramble = reverse(LK(reverse(x), seed)) (Listing 2), the *shuffle* (Owen-scrambling the sample
   index, which reorders the sequence while every aligned power-of-two prefix stays an aligned block of it) and
   the *padding* (each pair of dimensions is its own shuffled, scrambled (0, 2)-sequence with independent seeds).
+- Dimensions 2 and 3 (`sample_4d` only) are Joe & Kuo's dimensions 3 and 4: primitive polynomials x² + x + 1
+  (s = 2, a = 1, m = 1, 3) and x³ + x + 1 (s = 3, a = 1, m = 1, 3, 1), direction numbers by Bratley & Fox's
+  recurrence m_k = 2a_1 m_(k−1) ⊕ … ⊕ 2^(s−1) a_(s−1) m_(k−s+1) ⊕ 2^s m_(k−s) ⊕ m_(k−s) (ACM TOMS 14(1), 1988,
+  Algorithm 659). The four dimensions of one index, Owen-scrambled each with its own seed, are a 4-D sequence:
+  its points are stratified jointly, which padded pairs are not.
 
 The shuffle here permutes only the low `block_log2` bits of the index (the low bits of the Owen-scrambled
 index; the high bits are kept), so for every pixel and dimension pair each aligned block of 2^block_log2
@@ -174,9 +179,72 @@ def sample_1d(k, index, dim, block_log2=32):
     return to_float(reverse_bits(laine_karras(shuffle(index, s_shuffle, block_log2), s_x)))
 
 
-#: dimension pairs of the tracer's samples: the pixel jitter, then per shading step of the ray tree DIMS_PER_STEP
-#: pairs (cosine, GGX lobe, map light sample) and 1-D dimensions (glass branch; `brdffit.render.trace`)
-JITTER_PAIR = 0
+def _direction_numbers(s: int, a: int, m: tuple[int, ...]) -> tuple[int, ...]:
+    """The 32 direction numbers V_k = m_k 2^(32−k) (k = 1..32, as 32-bit fractions) of the Sobol' dimension with
+    primitive polynomial of degree s and coefficients a (the bits of a are a_1 … a_(s−1), a_1 the highest) and
+    initial m_1 … m_s (Bratley & Fox 1988's recurrence, module docstring)."""
+    m = list(m)
+    for k in range(len(m), 32):
+        new = m[k - s] ^ (m[k - s] << s)
+        for j in range(1, s):
+            if (a >> (s - 1 - j)) & 1:
+                new ^= m[k - j] << j
+        m.append(new)
+    return tuple((m[k] << (32 - (k + 1))) & 0xFFFFFFFF for k in range(32))
+
+
+#: Joe & Kuo's dimensions 3 and 4 (`sample_4d`'s dimensions 2 and 3)
+_V2 = _direction_numbers(2, 1, (1, 3))
+_V3 = _direction_numbers(3, 1, (1, 3, 1))
+
+
+def _sobol_direct(i, v):
+    """Sobol' point i of the dimension with direction numbers v (32-bit fractions): the xor of v_(j+1) over the set
+    bits j of i (direct form)."""
+    i = _u32(i)
+    x = jnp.zeros_like(i)
+    for j, vj in enumerate(v):
+        x = x ^ jnp.where(((i >> _U(j)) & _U(1)) == _U(1), _U(vj), _U(0))
+    return x
+
+
+def sobol2(i):
+    """Sobol' dimension 2 (Joe & Kuo's dimension 3, polynomial x² + x + 1) as a 32-bit fraction."""
+    return _sobol_direct(i, _V2)
+
+
+def sobol3(i):
+    """Sobol' dimension 3 (Joe & Kuo's dimension 4, polynomial x³ + x + 1) as a 32-bit fraction."""
+    return _sobol_direct(i, _V3)
+
+
+_SALT_4D = 0x3C6EF372
+
+
+def sample_4d(k, index, block_log2=32):
+    """Sample number `index` of the 4-D sequence of pixel key `k`: Sobol' dimensions 0–3 of one shuffled index,
+    each Owen-scrambled with a seed of its own, as float32 in [0, 1). Dimensions (0, 1) are a (0, 2)-sequence
+    as in `sample_2d`; (2, 3) one with t = 1; all four are stratified jointly (the t-values of
+    tests/test_render_sobol.py). The tracer takes its first shading step's lobe sample from (0, 1) and the pixel
+    jitter from (2, 3), so that a pixel's positions and its lobe directions are stratified together: where a sharp
+    lobe mirrors the edge of a light, that is what converges (benchmarks/RESULTS.md, "One 4-D sequence for the
+    jitter and the first lobe sample")."""
+    s_shuffle, s0, s1 = _seeds(k, 0, _SALT_4D)
+    _, s2, s3 = _seeds(k, 1, _SALT_4D)
+    i = shuffle(index, s_shuffle, block_log2)
+    x0, x1 = scrambled_sobol_2d(i, s0, s1)
+    x2, x3 = owen_scramble(sobol2(i), s2), owen_scramble(sobol3(i), s3)
+    return to_float(x0), to_float(x1), to_float(x2), to_float(x3)
+
+
+def jitter(k, index):
+    """The pixel jitter of sample `index` of pixel key `k`: dimensions (2, 3) of `sample_4d`."""
+    return sample_4d(k, index)[2:]
+
+
+#: dimension pairs of the tracer's padded samples: per shading step of the ray tree DIMS_PER_STEP pairs (cosine,
+#: GGX lobe, map light sample) and 1-D dimensions (glass branch; `brdffit.render.trace`); the jitter and the first
+#: step's lobe sample come from `sample_4d`
 DIMS_PER_STEP = 4
 
 
@@ -184,10 +252,13 @@ def step_numbers(rnd):
     """The 6 sample numbers of an environment estimate at one shading step rnd = (pixel key, sample, step):
     cosine (u0, u1), GGX lobe (u2, u3) and map light sample (u4, u5) — each pair from its own padded,
     Owen-scrambled Sobol' dimensions, so that every technique's samples of a pixel are stratified over its
-    samples (Burley 2020)."""
+    samples (Burley 2020); at step 0 the lobe pair is dimensions (0, 1) of `sample_4d`, stratified jointly with
+    the pixel jitter."""
     pk, s, step = rnd
     base = DIMS_PER_STEP * step.astype(jnp.uint32)
     u0, u1 = sample_2d(pk, s, base + 1)
     u2, u3 = sample_2d(pk, s, base + 2)
     u4, u5 = sample_2d(pk, s, base + 3)
-    return [u0, u1, u2, u3, u4, u5]
+    v0, v1, _, _ = sample_4d(pk, s)
+    first = step == 0
+    return [u0, u1, jnp.where(first, v0, u2), jnp.where(first, v1, u3), u4, u5]

@@ -387,7 +387,7 @@ class Renderer:
         # the sequence (the independent estimates of `render_converged`'s error); plain renders use replica 0
         pk = smp.key(self.settings.seed, pix, s >> REPLICA_SHIFT)
         s = s & jnp.uint32((1 << REPLICA_SHIFT) - 1)
-        jit = sobol.sample_2d(pk, s, sobol.JITTER_PAIR) if jitter else None
+        jit = sobol.jitter(pk, s) if jitter else None
         x, y = coords_of(pix, self.width, self.height, jit)
         o, d = self.camera.ray(x, y)
         return pk, s, o, d
