@@ -815,7 +815,9 @@ def test_early_stop_cuts_the_short_wavelengths_within_the_published_bound(monkey
         cut = np.abs(f - g).max(axis=0) / np.abs(g).max(axis=0)  # per channel, of its peak
         assert cut[0] < 1e-13 and cut[1] < 1e-7 and cut[2] < 2e-4, (p, cut)
         assert np.all(f <= g * (1 + 1e-13) + 1e-300), p  # the terms are positive: a cut sum is never above
-    assert cut[2] > 1e-6  # the cut does act (blue, τ = 28)
+        if p[1] == 28.0:
+            assert cut[2] > 1e-6, (p, cut)  # the cut does act (blue, τ = 28)
+
 
 def test_prepared_geometry_is_a_constant():
     """lobe_prepared differentiates in the shape params only; a tangent on the geometry raises."""

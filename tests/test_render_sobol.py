@@ -135,8 +135,12 @@ def test_the_4d_sequence_is_stratified_jointly(block_log2):
             assert _t_value(block[:, :2], m) == 0, (k, m)
             assert _t_value(block[:, 2:], m) <= 1, (k, m)
             assert _t_value(block, m) <= 3, (k, m)
-        if block_log2 == 32:  # the tracer's jitter: dimensions (2, 3) with the full shuffle
+        if block_log2 == 32:  # the tracer's jitter: dimensions (2, 3); its first-step lobe pair: (0, 1)
             np.testing.assert_array_equal(np.stack([_np(a) for a in sobol.jitter(U32(k), idx)], -1), u[:, 2:])
+            padded_lobe = np.stack([_np(a) for a in _s2(U32(k), idx, sobol.DIMS_PER_STEP + 2, 32)], -1)
+            for step, want in ((0, u[:, :2]), (1, padded_lobe)):  # later steps: their padded lobe pair
+                got = sobol.step_numbers((U32(k), idx, jnp.asarray(step, U32)))[2:4]
+                np.testing.assert_array_equal(np.stack([_np(a) for a in got], -1), want)
     padded = np.stack([_np(a) for d in (1, 2) for a in _s2(U32(KEYS[0]), idx, d, 32)], -1)
     assert _t_value(padded[:256], 8) > 3
 

@@ -160,15 +160,20 @@ def scrambled_sobol_2d(index, seed_x, seed_y):
     return x, y
 
 
+def _pair(index, seeds, block_log2=32):
+    """(u, v) float32 of the (0, 2)-sequence point `index` randomised by seeds = (shuffle, x scramble, y scramble)."""
+    s_shuffle, s_x, s_y = seeds
+    x, y = scrambled_sobol_2d(shuffle(index, s_shuffle, block_log2), s_x, s_y)
+    return to_float(x), to_float(y)
+
+
 def sample_2d(k, index, dim, block_log2=32):
     """Sample number `index` (uint32) of dimension pair `dim` of the pixel with key `k` (`sampling.key(...)`):
     (u, v) float32 in [0, 1). The index is shuffled inside its block of 2^block_log2 (per pixel and pair),
     then both coordinates of that Sobol' point are Owen-scrambled with seeds of their own (padding: every
     pair of dimensions is an independent randomisation of the same (0, 2)-sequence). Elementwise; arguments
     broadcast."""
-    s_shuffle, s_x, s_y = pair_seeds(k, dim)
-    x, y = scrambled_sobol_2d(shuffle(index, s_shuffle, block_log2), s_x, s_y)
-    return to_float(x), to_float(y)
+    return _pair(index, pair_seeds(k, dim), block_log2)
 
 
 def sample_1d(k, index, dim, block_log2=32):
@@ -221,6 +226,12 @@ def sobol3(i):
 _SALT_4D = 0x3C6EF372
 
 
+def _first_pair_seeds_4d(k):
+    """(shuffle, dimension 0, dimension 1) seeds of `sample_4d` for pixel key `k`: its (0, 1) pair is `_pair` with
+    these, the shuffle shared by all four dimensions."""
+    return _seeds(k, 0, _SALT_4D)
+
+
 def sample_4d(k, index, block_log2=32):
     """Sample number `index` of the 4-D sequence of pixel key `k`: Sobol' dimensions 0–3 of one shuffled index,
     each Owen-scrambled with a seed of its own, as float32 in [0, 1). Dimensions (0, 1) are a (0, 2)-sequence
@@ -229,7 +240,7 @@ def sample_4d(k, index, block_log2=32):
     jitter from (2, 3), so that a pixel's positions and its lobe directions are stratified together: where a sharp
     lobe mirrors the edge of a light, that is what converges (benchmarks/RESULTS.md, "One 4-D sequence for the
     jitter and the first lobe sample")."""
-    s_shuffle, s0, s1 = _seeds(k, 0, _SALT_4D)
+    s_shuffle, s0, s1 = _first_pair_seeds_4d(k)
     _, s2, s3 = _seeds(k, 1, _SALT_4D)
     i = shuffle(index, s_shuffle, block_log2)
     x0, x1 = scrambled_sobol_2d(i, s0, s1)
@@ -257,8 +268,9 @@ def step_numbers(rnd):
     pk, s, step = rnd
     base = DIMS_PER_STEP * step.astype(jnp.uint32)
     u0, u1 = sample_2d(pk, s, base + 1)
-    u2, u3 = sample_2d(pk, s, base + 2)
+    # one lobe pair: at step 0 with sample_4d's (0, 1) seeds (the same point as sample_4d's), else its padded pair's
+    lobe_seeds = [jnp.where(step == 0, a, b) for a, b in zip(_first_pair_seeds_4d(pk), pair_seeds(pk, base + 2),
+                                                              strict=True)]
+    u2, u3 = _pair(s, lobe_seeds)
     u4, u5 = sample_2d(pk, s, base + 3)
-    v0, v1, _, _ = sample_4d(pk, s)
-    first = step == 0
-    return [u0, u1, jnp.where(first, v0, u2), jnp.where(first, v1, u3), u4, u5]
+    return [u0, u1, u2, u3, u4, u5]
